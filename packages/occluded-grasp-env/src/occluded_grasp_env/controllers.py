@@ -1,0 +1,223 @@
+"""Operational-space control of the grip site: action → pose goal → joint torques.
+
+Two action mappings (``osc6d``: a 6-D delta pose; ``xz``: x, z and pitch in the vertical plane
+through the robot) share two torque laws:
+
+* ``impedance`` (the original's): ``τ = Jᵀ [kp e − kd v] + bias``, a Jacobian-transpose Cartesian
+  spring-damper with gravity and Coriolis compensation;
+* ``operational``: the mass-weighted law ``τ = Jᵀ Λ [kp e − kd v] + N τ_posture + bias`` that
+  decouples the task-space dynamics and pulls the redundant joint towards the start posture.
+
+The goal is set once per env step; torques are recomputed at the control rate with the goal held.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Final, Literal
+
+import mujoco
+import numpy as np
+
+from occluded_grasp_env.rotations import FloatArray
+from occluded_grasp_env.scene import SceneIds
+
+ControllerName = Literal["osc6d", "xz"]
+LawName = Literal["impedance", "operational"]
+CONTROLLERS: Final[tuple[str, ...]] = ("osc6d", "xz")
+LAWS: Final[tuple[str, ...]] = ("impedance", "operational")
+ACTION_DIMS: Final[dict[str, int]] = {"osc6d": 6, "xz": 3}
+
+#: Box the grip-site goal is clipped to during the policy phase (world frame, metres).
+POSITION_LOW: Final = np.array([0.4, -0.2, 0.0])
+POSITION_HIGH: Final = np.array([0.8, 0.2, 0.25])
+#: A goal whose joint solution comes closer than this to a joint limit is rejected.
+JOINT_LIMIT_MARGIN: Final = 0.1
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Stiffness of the position and orientation springs; damping from the damping ratio."""
+
+    kp_position: float = 300.0
+    kp_orientation: float = 30.0
+    damping_ratio: float = 1.0
+    kp_posture: float = 10.0  #: nullspace posture stiffness (operational law only)
+
+    def __post_init__(self) -> None:
+        for name in ("kp_position", "kp_orientation", "damping_ratio", "kp_posture"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name}={value!r} must be a finite number >= 0")
+
+    @property
+    def kd_position(self) -> float:
+        return 2.0 * math.sqrt(self.kp_position) * self.damping_ratio
+
+    @property
+    def kd_orientation(self) -> float:
+        return 2.0 * math.sqrt(self.kp_orientation) * self.damping_ratio
+
+    @property
+    def kd_posture(self) -> float:
+        return 2.0 * math.sqrt(self.kp_posture)
+
+
+def orientation_error(goal: FloatArray, current: FloatArray) -> FloatArray:
+    """``½ Σ_i r_i × g_i`` for rotation matrices' columns, computed as the vee of ``G Rᵀ − R Gᵀ``.
+
+    The two forms are equal; this one avoids three small ``np.cross`` calls in the control loop.
+    """
+    a = goal @ current.T
+    return 0.5 * np.array([a[2, 1] - a[1, 2], a[0, 2] - a[2, 0], a[1, 0] - a[0, 1]])
+
+
+def rotation_from_vector(rotvec: FloatArray) -> FloatArray:
+    """Rotation matrix of a rotation vector (axis × angle), via MuJoCo's own conversions."""
+    angle = float(np.linalg.norm(rotvec))
+    if angle < 1e-12:
+        return np.eye(3)
+    quat = np.empty(4)
+    mujoco.mju_axisAngle2Quat(quat, rotvec / angle, angle)
+    mat = np.empty(9)
+    mujoco.mju_quat2Mat(mat, quat)
+    return mat.reshape(3, 3)
+
+
+def rotation_about_y(angle: float) -> FloatArray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+class OperationalSpaceController:
+    """Maps actions to grip-site pose goals and goals to arm torques."""
+
+    def __init__(self, mapping: ControllerName, law: LawName, gains: Gains) -> None:
+        if mapping not in CONTROLLERS:
+            raise ValueError(f"controller={mapping!r}; allowed: {list(CONTROLLERS)}")
+        if law not in LAWS:
+            raise ValueError(f"osc_law={law!r}; allowed: {list(LAWS)}")
+        self.mapping = mapping
+        self.law = law
+        self.gains = gains
+        self.action_dim = ACTION_DIMS[mapping]
+        self.goal_pos = np.zeros(3)
+        self.goal_rot = np.eye(3)
+        self.initial_pos = np.zeros(3)
+        self.initial_rot = np.eye(3)
+        self.posture = np.zeros(7)
+        self.rejected_goals = 0
+        self._jacp = np.zeros((3, 0))
+        self._jacr = np.zeros((3, 0))
+        self._mass = np.zeros((0, 0))
+
+    # --- state -------------------------------------------------------------------------------
+
+    def _grip_state(
+        self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Grip-site position, rotation matrix and the 6×7 arm Jacobian (position rows first)."""
+        if self._jacp.shape[1] != model.nv:
+            self._jacp = np.zeros((3, model.nv))
+            self._jacr = np.zeros((3, model.nv))
+            self._mass = np.zeros((model.nv, model.nv))
+        mujoco.mj_jacSite(model, data, self._jacp, self._jacr, ids.grip_site)
+        jac = np.vstack((self._jacp[:, ids.arm_dof], self._jacr[:, ids.arm_dof]))
+        pos = data.site_xpos[ids.grip_site].copy()
+        rot = data.site_xmat[ids.grip_site].reshape(3, 3).copy()
+        return pos, rot, jac
+
+    def reset(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> None:
+        """Hold the start pose; the reference orientation is the start rotation rounded."""
+        pos, rot, _ = self._grip_state(model, data, ids)
+        self.initial_pos = pos
+        self.initial_rot = np.round(rot)
+        self.goal_pos = pos.copy()
+        self.goal_rot = self.initial_rot.copy()
+        self.posture = data.qpos[ids.arm_qpos].copy()
+        self.rejected_goals = 0
+
+    # --- action → goal -----------------------------------------------------------------------
+
+    def set_action(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        ids: SceneIds,
+        action: FloatArray,
+        max_translation: float,
+        max_rotation: float,
+    ) -> bool:
+        """Turn an action in [−1, 1] into a new goal; returns False if the goal was rejected.
+
+        A goal whose one-step joint solution leaves the joint limits (minus a margin) is
+        rejected and the previous goal is kept, as in the original.
+        """
+        pos, rot, jac = self._grip_state(model, data, ids)
+        if self.mapping == "osc6d":
+            goal_pos = pos + action[:3] * max_translation
+            goal_rot = rotation_from_vector(action[3:6] * (max_rotation / math.sqrt(3.0))) @ rot
+        else:
+            goal_pos = pos + np.array([action[0], 0.0, action[1]]) * max_translation
+            goal_pos[1] = self.initial_pos[1]
+            z_now, z_ref = rot[:, 2], self.initial_rot[:, 2]
+            pitch = math.atan2(float(np.cross(z_ref, z_now)[1]), float(z_ref @ z_now))
+            goal_rot = rotation_about_y(pitch + float(action[2]) * max_rotation) @ self.initial_rot
+        goal_pos = np.clip(goal_pos, POSITION_LOW, POSITION_HIGH)
+        step = np.concatenate((goal_pos - pos, orientation_error(goal_rot, rot)))
+        q_next = data.qpos[ids.arm_qpos] + np.linalg.pinv(jac) @ step
+        feasible = bool(
+            np.all(q_next > ids.arm_joint_low + JOINT_LIMIT_MARGIN)
+            and np.all(q_next < ids.arm_joint_high - JOINT_LIMIT_MARGIN)
+        )
+        if feasible:
+            self.goal_pos, self.goal_rot = goal_pos, goal_rot
+        else:
+            self.rejected_goals += 1
+        return feasible
+
+    def hold_current_pose(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> None:
+        pos, rot, _ = self._grip_state(model, data, ids)
+        self.goal_pos, self.goal_rot = pos, rot
+
+    # --- goal → torques ----------------------------------------------------------------------
+
+    def torques(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> FloatArray:
+        """Arm torques for the current goal, clipped to the actuator ranges."""
+        pos, rot, jac = self._grip_state(model, data, ids)
+        qvel = data.qvel[ids.arm_dof]
+        twist = jac @ qvel
+        g = self.gains
+        wrench = np.concatenate(
+            (
+                g.kp_position * (self.goal_pos - pos) - g.kd_position * twist[:3],
+                g.kp_orientation * orientation_error(self.goal_rot, rot)
+                - g.kd_orientation * twist[3:],
+            )
+        )
+        bias = data.qfrc_bias[ids.arm_dof]
+        if self.law == "impedance":
+            tau = jac.T @ wrench + bias
+        else:
+            tau = self._operational(model, data, ids, jac, wrench, qvel) + bias
+        return np.clip(tau, ids.arm_ctrl_low, ids.arm_ctrl_high)
+
+    def _operational(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        ids: SceneIds,
+        jac: FloatArray,
+        accel: FloatArray,
+        qvel: FloatArray,
+    ) -> FloatArray:
+        mujoco.mj_fullM(model, data, self._mass)
+        mass = self._mass[np.ix_(ids.arm_dof, ids.arm_dof)]
+        mass_inv = np.linalg.inv(mass)
+        lam = np.linalg.pinv(jac @ mass_inv @ jac.T, rcond=1e-4)
+        jac_bar = mass_inv @ jac.T @ lam
+        g = self.gains
+        posture_accel = g.kp_posture * (self.posture - data.qpos[ids.arm_qpos]) - g.kd_posture * qvel
+        nullspace = np.eye(7) - jac.T @ jac_bar.T
+        return jac.T @ (lam @ accel) + nullspace @ (mass @ posture_accel)

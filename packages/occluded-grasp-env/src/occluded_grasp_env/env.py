@@ -1,0 +1,630 @@
+"""The occluded-grasping goal env."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+import math
+from collections.abc import Mapping
+from typing import Any, Final, SupportsFloat
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+# gymnasium_robotics prints a notice about its Adroit envs to stderr on import; it concerns envs we
+# never use, and would otherwise show in every command line run of this project.
+with contextlib.redirect_stderr(io.StringIO()):
+    from gymnasium_robotics.core import GoalEnv
+
+from occluded_grasp_env.controllers import (
+    CONTROLLERS,
+    LAWS,
+    ControllerName,
+    Gains,
+    LawName,
+    OperationalSpaceController,
+)
+from occluded_grasp_env.goals import OCCLUSION_TYPES, OcclusionType, goal_range_for, grasp_pose
+from occluded_grasp_env.physics import PRESETS
+from occluded_grasp_env.randomization import Randomization, Range, default_randomization
+from occluded_grasp_env.reward import RewardWeights, geometry_from_info, reward_terms
+from occluded_grasp_env.rotations import (
+    FloatArray,
+    axis_angle_quat,
+    planar_pitch,
+    quat_mul,
+    relative_pose,
+)
+from occluded_grasp_env.scene import (
+    BIN_INNER_HALF_X,
+    FINGER_CLOSED,
+    FINGER_OPEN,
+    SceneIds,
+    compile_scene,
+    set_box_mass,
+)
+
+#: Start joints of the arm (radians): the gripper points down above the box.
+INITIAL_JOINTS: Final = np.array([0.0, 0.15, 0.0, -2.44, 0.0, 2.62, -0.784])
+#: One env step lasts this long (the policy runs at 2 Hz).
+CONTROL_DT: Final = 0.5
+#: Camera names defined in the scene.
+CAMERAS: Final = ("frontview", "sideview", "agentview", "birdview")
+RENDER_MODES: Final = ("human", "rgb_array", "depth_array")
+#: The box must rise this far above its resting height for a lift to count.
+LIFT_HEIGHT: Final = 0.11
+_WARNINGS: Final = tuple(
+    int(w)
+    for w in (
+        mujoco.mjtWarning.mjWARN_BADQACC,
+        mujoco.mjtWarning.mjWARN_BADQPOS,
+        mujoco.mjtWarning.mjWARN_BADQVEL,
+        mujoco.mjtWarning.mjWARN_BADCTRL,
+    )
+)
+# Offsets that put each planar angle of the xz observation away from atan2's ±π cut.
+_Q_MINUS_PI: Final = axis_angle_quat((0.0, 1.0, 0.0), -math.pi)
+_Q_MINUS_HALF_PI: Final = axis_angle_quat((0.0, 1.0, 0.0), -math.pi / 2)
+
+
+class OccludedGraspEnv(GoalEnv):  # type: ignore[misc]
+    """A Franka Panda must grasp a box whose goal grasp is at first blocked by the bin.
+
+    ## Description
+
+    A box lies in a bin, touching the far (+x) wall. The goal is a grasp pose of the open
+    parallel gripper relative to the box that, where the box lies now, intersects the bin floor
+    (``"ground"``: a vertical-finger grasp of the box's side face, as in *Learning to Grasp the
+    Ungraspable*) or the far wall (``"side"``: a top grasp of a thin box whose fingers straddle it
+    along x). The robot has to push the box against the wall, slide or tip it until the grasp
+    becomes free, and reach the grasp. ``"none"`` leaves a gap to the wall, so the top grasp is
+    free from the start; ``"mixed"`` draws one of the three per episode.
+
+    ## Action Space
+
+    ``Box(-1, 1, (6,), float32)`` for ``controller="osc6d"``: a change of the grip-site position
+    (x, y, z; times ``max_translation``, 0.03 m) and a world-frame rotation vector (times
+    ``max_rotation``/√3, 0.2 rad at most). ``Box(-1, 1, (3,), float32)`` for ``controller="xz"``:
+    x, z and the rotation about world y. Out-of-range actions are clipped; NaN, inf or a wrong
+    shape raise ``ValueError``. An operational-space controller tracks the resulting pose goal for
+    the 0.5 s of one step; the fingers stay open.
+
+    ## Observation Space
+
+    A ``Dict`` (``GoalEnv``), float64, copies:
+
+    * ``observation``: for ``osc6d`` 21 values, the hand-base pose (position, quaternion wxyz),
+      the box pose, and the hand-base pose in the box frame; for ``xz`` 9 values, (x, z, pitch)
+      of the same three poses.
+    * ``achieved_goal`` (7): the hand-base pose in the box frame.
+    * ``desired_goal`` (7): the goal hand-base pose in the box frame.
+
+    ## Rewards
+
+    ``−(alpha1·d_pos + alpha2·d_rot) + P`` with the grip-site distance ``d_pos`` (m), the rotation
+    angle ``d_rot`` (rad) and the occlusion penalty ``P = beta·mean_k min(0, z_k − floor,
+    wall − x_k)`` over six points of the goal gripper placed on the box. Always ≤ 0.
+    ``compute_reward`` recomputes it in batch from the transition's ``info``.
+
+    ## Starting State
+
+    Arm joints ``INITIAL_JOINTS`` plus Gaussian noise (``joint_noise``, 0.02 rad), fingers open,
+    the box resting on the bin floor at ``wall_gap`` from the far wall. Everything listed in
+    :class:`~occluded_grasp_env.randomization.Randomization` is drawn per episode.
+
+    ## Episode End
+
+    ``terminated`` is always False. The registered ids truncate after 40 steps. A physics blow-up
+    truncates at once with ``info["physics_error"] = True``; the next reset recovers.
+
+    ``info["is_success"]``: no penalty, grip-site distance < 3 cm and rotation < 10°.
+
+    ## Arguments
+
+    * ``occlusion``: ``"ground"``, ``"side"``, ``"none"`` or ``"mixed"``.
+    * ``controller``: ``"osc6d"`` (default) or ``"xz"``. ``osc_law``: ``"impedance"`` (default)
+      or ``"operational"``. ``kp_position``, ``kp_orientation``, ``damping_ratio``: gains.
+    * ``physics``: ``"fast"`` (default) or ``"reference"`` (the original's settings).
+      ``control_freq``: torque update rate in Hz (≥ 100; default from the preset).
+    * ``goal_range``: ``"fixed"`` (default), ``"all"``, a face name or a ``(min, max)`` pair.
+    * ``object_size``: full extents ``(x, y, z)`` or per-axis ``(min, max)`` ranges.
+      ``wall_gap``: metres or a ``(min, max)`` range. ``joint_noise``: std in rad.
+      ``randomization``: a ``Randomization`` or a mapping of range overrides.
+    * ``alpha1``, ``alpha2``, ``beta``: reward weights. ``horizon``: step count after which
+      ``lift_at_end=True`` runs :meth:`grasp_and_lift` and reports ``info["lift_success"]``.
+    * ``render_mode``, ``camera`` (one of ``CAMERAS``), ``width``, ``height``.
+
+    ## Version History
+
+    * v0: first release.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 2}
+
+    def __init__(
+        self,
+        *,
+        occlusion: str = "ground",
+        controller: str = "osc6d",
+        osc_law: str = "impedance",
+        physics: str = "fast",
+        control_freq: float | None = None,
+        goal_range: str | tuple[float, float] = "fixed",
+        object_size: Any = None,
+        wall_gap: float | tuple[float, float] | None = None,
+        joint_noise: float = 0.02,
+        randomization: Randomization | Mapping[str, Any] | None = None,
+        kp_position: float = 300.0,
+        kp_orientation: float = 30.0,
+        damping_ratio: float = 1.0,
+        alpha1: float = 50.0,
+        alpha2: float = 2.0,
+        beta: float = 200.0,
+        horizon: int = 40,
+        lift_at_end: bool = False,
+        render_mode: str | None = None,
+        camera: str = "sideview",
+        width: int = 480,
+        height: int = 480,
+    ) -> None:
+        self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
+        if occlusion not in (*OCCLUSION_TYPES, "mixed"):
+            raise ValueError(f"occlusion={occlusion!r}; allowed: {[*OCCLUSION_TYPES, 'mixed']}")
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller={controller!r}; allowed: {list(CONTROLLERS)}")
+        if osc_law not in LAWS:
+            raise ValueError(f"osc_law={osc_law!r}; allowed: {list(LAWS)}")
+        if physics not in PRESETS:
+            raise ValueError(f"physics={physics!r}; allowed: {list(PRESETS)}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode={render_mode!r}; allowed: {[None, *RENDER_MODES]}")
+        if camera not in CAMERAS:
+            raise ValueError(f"camera={camera!r}; allowed: {list(CAMERAS)}")
+        for name, size in (("width", width), ("height", height)):
+            if not (isinstance(size, int) and 16 <= size <= 1280):
+                raise ValueError(f"{name}={size!r} must be an int in [16, 1280]")
+        if not (math.isfinite(joint_noise) and joint_noise >= 0.0):
+            raise ValueError(f"joint_noise={joint_noise!r} must be a finite number >= 0")
+        if not (isinstance(horizon, int) and horizon >= 1):
+            raise ValueError(f"horizon={horizon!r} must be a positive int")
+
+        self.occlusion = occlusion
+        self.occlusion_types: tuple[OcclusionType, ...] = (
+            OCCLUSION_TYPES if occlusion == "mixed" else (occlusion,)  # type: ignore[assignment]
+        )
+        self.preset = PRESETS[physics]
+        self.n_substeps = round(CONTROL_DT / self.preset.timestep)
+        self.control_freq = float(control_freq if control_freq is not None else self.preset.control_freq)
+        self._control_substeps = self._control_period(self.control_freq)
+        self.joint_noise = float(joint_noise)
+        self.horizon = horizon
+        self.lift_at_end = bool(lift_at_end)
+        self.weights = RewardWeights(alpha1=alpha1, alpha2=alpha2, beta=beta)
+        self.controller = OperationalSpaceController(
+            controller,  # type: ignore[arg-type]
+            osc_law,  # type: ignore[arg-type]
+            Gains(kp_position=kp_position, kp_orientation=kp_orientation, damping_ratio=damping_ratio),
+        )
+        self.randomizations = self._build_randomizations(goal_range, object_size, wall_gap, randomization)
+        self.render_mode = render_mode
+        self.camera = camera
+        self.width, self.height = width, height
+
+        self.action_space = spaces.Box(-1.0, 1.0, (self.controller.action_dim,), np.float32)
+        obs_dim = 21 if controller == "osc6d" else 9
+        self.observation_space = spaces.Dict(
+            {
+                "observation": spaces.Box(-np.inf, np.inf, (obs_dim,), np.float64),
+                "achieved_goal": spaces.Box(-np.inf, np.inf, (7,), np.float64),
+                "desired_goal": spaces.Box(-np.inf, np.inf, (7,), np.float64),
+            }
+        )
+
+        self.model: mujoco.MjModel | None = None
+        self.data: mujoco.MjData | None = None
+        self.ids: SceneIds | None = None
+        self._object_size = np.zeros(3)
+        self._renderer: Any = None
+        self._episode: dict[str, float] = {}
+        self._current_type: OcclusionType = self.occlusion_types[0]
+        self._goal = np.zeros(7)
+        self._steps = 0
+        self._last_obs: dict[str, FloatArray] | None = None
+        self._last_info: dict[str, Any] = {}
+        first = self.randomizations[self._current_type]
+        self._load_model((first.object_size_x.low, first.object_size_y.low, first.object_size_z.low))
+
+    # --- configuration -----------------------------------------------------------------------
+
+    def _control_period(self, freq: float) -> int:
+        if not (math.isfinite(freq) and freq >= 100.0):
+            raise ValueError(f"control_freq={freq!r} Hz must be >= 100")
+        period = round(1.0 / (freq * self.preset.timestep))
+        if period < 1 or self.n_substeps % period or abs(period * freq * self.preset.timestep - 1) > 1e-6:
+            allowed = [
+                round(1.0 / (p * self.preset.timestep), 3)
+                for p in range(1, self.n_substeps + 1)
+                if self.n_substeps % p == 0 and 1.0 / (p * self.preset.timestep) >= 100.0
+            ]
+            raise ValueError(
+                f"control_freq={freq!r} Hz must divide the {1 / self.preset.timestep:g} Hz physics "
+                f"rate into a whole number of steps per action; allowed: {allowed}"
+            )
+        return period
+
+    def _build_randomizations(
+        self,
+        goal_range: object,
+        object_size: Any,
+        wall_gap: Any,
+        randomization: Randomization | Mapping[str, Any] | None,
+    ) -> dict[OcclusionType, Randomization]:
+        mixed = self.occlusion == "mixed"
+        if mixed and (object_size is not None or wall_gap is not None):
+            raise ValueError(
+                "object_size and wall_gap are fixed per occlusion type for occlusion='mixed' "
+                "(Table I); set them through randomization= on a single-type env instead"
+            )
+        overrides: dict[str, Any] = {}
+        if object_size is not None:
+            overrides.update(_object_size_ranges(object_size))
+        if wall_gap is not None:
+            try:
+                gap = Range.of(wall_gap)
+            except (TypeError, ValueError) as err:
+                raise ValueError(f"wall_gap={wall_gap!r}: {err}") from None
+            if gap.low < 0.0:
+                raise ValueError(f"wall_gap={wall_gap!r} must be >= 0")
+            overrides["wall_gap"] = gap
+        result: dict[OcclusionType, Randomization] = {}
+        for kind in self.occlusion_types:
+            base = default_randomization(kind)
+            if isinstance(randomization, Randomization):
+                base = dataclasses.replace(randomization)
+            elif randomization is not None:
+                base = Randomization.from_dict(randomization, base)
+            base = Randomization.from_dict(overrides, base)
+            base.goal = Range(*goal_range_for(kind, goal_range))
+            result[kind] = base
+        return result
+
+    @property
+    def randomization(self) -> Randomization:
+        """The ranges of this env's task (of the current episode's type for ``"mixed"``)."""
+        return self.randomizations[self._current_type]
+
+    @property
+    def occlusion_type(self) -> OcclusionType:
+        """The occlusion type of the current episode."""
+        return self._current_type
+
+    # --- model -------------------------------------------------------------------------------
+
+    def _load_model(self, object_size: tuple[float, float, float]) -> None:
+        """Compile the scene for a new box size (the only change that needs a recompile)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self.model = compile_scene(object_size, self.preset)
+        self.data = mujoco.MjData(self.model)
+        self.ids = SceneIds.of(self.model)
+        self._object_size = np.array(object_size, dtype=np.float64)
+
+    def _apply_episode_parameters(self, values: Mapping[str, float]) -> None:
+        model, ids = self._model_ids()
+        model.geom_friction[ids.bin_geoms, 0] = values["table_friction"]
+        model.geom_friction[ids.gripper_geoms, 0] = values["gripper_friction"]
+        model.body_pos[ids.bin_body] = (values["table_offset_x"], 0.0, values["table_offset_z"])
+        mass_before = float(model.body_mass[ids.object_body])
+        set_box_mass(model, ids, self._object_size, values["object_density"])
+        if float(model.body_mass[ids.object_body]) != mass_before:
+            mujoco.mj_setConst(model, self.data)
+
+    def _model_ids(self) -> tuple[mujoco.MjModel, SceneIds]:
+        assert self.model is not None and self.ids is not None
+        return self.model, self.ids
+
+    def _md(self) -> tuple[mujoco.MjModel, mujoco.MjData, SceneIds]:
+        assert self.model is not None and self.data is not None and self.ids is not None
+        return self.model, self.data, self.ids
+
+    # --- episode -----------------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, FloatArray], dict[str, Any]]:
+        """Start an episode. ``options={"occlusion_type": ...}`` picks the type of a mixed env."""
+        super().reset(seed=seed)
+        rng = self.np_random
+        kind = self._choose_type(options)
+        self._current_type = kind
+        values = self.randomizations[kind].sample(rng)
+        size = (values["object_size_x"], values["object_size_y"], values["object_size_z"])
+        if not np.array_equal(np.array(size), self._object_size):
+            self._load_model(size)
+        self._apply_episode_parameters(values)
+        model, data, ids = self._md()
+        mujoco.mj_resetData(model, data)
+
+        noise = rng.normal(0.0, self.joint_noise, 7) if self.joint_noise > 0 else np.zeros(7)
+        data.qpos[ids.arm_qpos] = np.clip(INITIAL_JOINTS + noise, ids.arm_joint_low, ids.arm_joint_high)
+        data.qpos[ids.finger_qpos] = FINGER_OPEN
+        data.ctrl[ids.finger_ctrl] = FINGER_OPEN
+        self._place_object(values)
+        mujoco.mj_forward(model, data)
+        self.controller.reset(model, data, ids)
+
+        half = 0.5 * self._object_size
+        self._goal = grasp_pose(values["goal"], half, kind)
+        self._episode = values
+        self._steps = 0
+        obs = self._observe()
+        info = self._info(obs, physics_error=False)
+        self._update_target()
+        self._last_obs, self._last_info = obs, info
+        if self.render_mode == "human":
+            self.render()
+        return _copy_obs(obs), _public(info)
+
+    def _choose_type(self, options: dict[str, Any] | None) -> OcclusionType:
+        requested = (options or {}).get("occlusion_type")
+        if requested is not None:
+            if requested not in self.occlusion_types:
+                raise ValueError(
+                    f"options['occlusion_type']={requested!r}; allowed here: {list(self.occlusion_types)}"
+                )
+            return requested  # type: ignore[no-any-return]
+        if len(self.occlusion_types) == 1:
+            return self.occlusion_types[0]
+        return self.occlusion_types[int(self.np_random.integers(len(self.occlusion_types)))]
+
+    def _place_object(self, values: Mapping[str, float]) -> None:
+        """Rest the box on the bin floor, its +x extent ``wall_gap`` short of the far wall."""
+        _, data, ids = self._md()
+        half = 0.5 * self._object_size
+        yaw = values["object_yaw"]
+        reach_x = abs(math.cos(yaw)) * half[0] + abs(math.sin(yaw)) * half[1]
+        wall_x = values["table_offset_x"] + BIN_INNER_HALF_X
+        pos = (wall_x - values["wall_gap"] - reach_x, values["object_y"], values["table_offset_z"] + half[2])
+        quat = axis_angle_quat((0.0, 0.0, 1.0), yaw)
+        data.qpos[ids.object_qpos : ids.object_qpos + 7] = np.concatenate((pos, quat))
+
+    def step(
+        self, action: Any
+    ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+        if self._last_obs is None:
+            raise RuntimeError("call reset() before step()")
+        act = self._validate_action(action)
+        model, data, ids = self._md()
+        self.controller.set_action(
+            model, data, ids, act, self._episode["max_translation"], self._episode["max_rotation"]
+        )
+        error = self._simulate(self.n_substeps // self._control_substeps)
+        self._steps += 1
+        if error:
+            obs, info = self._last_obs, dict(self._last_info)
+            info["physics_error"] = np.bool_(True)
+            if self.lift_at_end:
+                info["lift_success"] = np.bool_(False)
+            return _copy_obs(obs), float(info["_reward"]), False, True, _public(info)
+        obs = self._observe()
+        info = self._info(obs, physics_error=False)
+        if self.lift_at_end and self._steps >= self.horizon:
+            info["lift_success"] = np.bool_(self.grasp_and_lift())
+        self._update_target()
+        self._last_obs, self._last_info = obs, info
+        if self.render_mode == "human":
+            self.render()
+        return _copy_obs(obs), float(info["_reward"]), False, False, _public(info)
+
+    def _validate_action(self, action: Any) -> FloatArray:
+        try:
+            act = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be numeric, got {type(action).__name__}") from None
+        expected = self.action_space.shape
+        if act.shape != expected:
+            raise ValueError(f"action has shape {act.shape}, expected {expected}")
+        if not np.all(np.isfinite(act)):
+            raise ValueError(f"action contains NaN or inf: {act.tolist()}")
+        return np.clip(act, -1.0, 1.0)
+
+    def _simulate(self, ticks: int, goal_at: Any = None) -> bool:
+        """Run ``ticks`` control periods; returns True if the physics blew up."""
+        model, data, ids = self._md()
+        before = [data.warning[w].number for w in _WARNINGS]
+        for tick in range(ticks):
+            if goal_at is not None:
+                self.controller.goal_pos = goal_at(tick)
+            data.ctrl[ids.arm_ctrl] = self.controller.torques(model, data, ids)
+            mujoco.mj_step(model, data, nstep=self._control_substeps)
+        after = [data.warning[w].number for w in _WARNINGS]
+        blown = after != before or not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel)))
+        if blown:
+            mujoco.mj_resetData(model, data)
+            mujoco.mj_forward(model, data)
+        return bool(blown)
+
+    def grasp_and_lift(self) -> bool:
+        """Close the fingers, lift the hand 0.15 m, and report whether the box rose 0.11 m.
+
+        The fingers close with their saturated 20 N servos while the arm holds its pose (1 s),
+        then the grip-site goal moves up and slightly back over 1.5 s and is held for 1 s. The
+        pose goal is held between control updates, unlike the original, which re-targeted it to
+        the current pose every millisecond (quirks Q3/Q4).
+        """
+        model, data, ids = self._md()
+        ticks = self.n_substeps // self._control_substeps
+        data.ctrl[ids.finger_ctrl] = FINGER_CLOSED
+        self.controller.hold_current_pose(model, data, ids)
+        start = self.controller.goal_pos.copy()
+        lift = np.array([-0.03, 0.0, 0.15])
+        ramp = 3 * ticks
+        phases = (
+            (2 * ticks, lambda t: start),
+            (ramp, lambda t: start + lift * min(1.0, (t + 1) / ramp)),
+            (2 * ticks, lambda t: start + lift),
+        )
+        for count, goal_at in phases:
+            if self._simulate(count, goal_at):
+                return False
+        rest_z = self._episode["table_offset_z"] + 0.5 * self._object_size[2]
+        return bool(data.xpos[ids.object_body, 2] - rest_z >= LIFT_HEIGHT)
+
+    # --- observation, reward, info -----------------------------------------------------------
+
+    def _object_pose(self) -> FloatArray:
+        _, data, ids = self._md()
+        return np.concatenate((data.xpos[ids.object_body], data.xquat[ids.object_body]))
+
+    def _observe(self) -> dict[str, FloatArray]:
+        _, data, ids = self._md()
+        hand_pos, hand_quat = data.xpos[ids.hand_body].copy(), data.xquat[ids.hand_body].copy()
+        obj = self._object_pose()
+        rel_pos, rel_quat = relative_pose(obj[:3], obj[3:], hand_pos, hand_quat)
+        achieved = np.concatenate((rel_pos, rel_quat))
+        seen_pos, seen_quat = self._noisy_object(obj)
+        seen_rel_pos, seen_rel_quat = relative_pose(seen_pos, seen_quat, hand_pos, hand_quat)
+        if self.controller.mapping == "osc6d":
+            vector = np.concatenate((hand_pos, hand_quat, seen_pos, seen_quat, seen_rel_pos, seen_rel_quat))
+        else:
+            vector = np.array(
+                [
+                    hand_pos[0],
+                    hand_pos[2],
+                    planar_pitch(quat_mul(hand_quat, _Q_MINUS_PI)),
+                    seen_pos[0],
+                    seen_pos[2],
+                    planar_pitch(quat_mul(seen_quat, _Q_MINUS_HALF_PI)),
+                    seen_rel_pos[0],
+                    seen_rel_pos[2],
+                    planar_pitch(quat_mul(seen_rel_quat, _Q_MINUS_HALF_PI)),
+                ]
+            )
+        return {"observation": vector, "achieved_goal": achieved, "desired_goal": self._goal.copy()}
+
+    def _noisy_object(self, obj: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The box pose as a noisy perception system would report it (real noise, quirk Q8)."""
+        pos, quat = obj[:3].copy(), obj[3:].copy()
+        sigma_pos, sigma_ori = self._episode["object_pos_noise"], self._episode["object_ori_noise"]
+        if sigma_pos > 0.0:
+            pos = pos + self.np_random.normal(0.0, sigma_pos, 3)
+        if sigma_ori > 0.0:
+            rotvec = self.np_random.normal(0.0, sigma_ori, 3)
+            angle = float(np.linalg.norm(rotvec))
+            if angle > 0.0:
+                quat = quat_mul(axis_angle_quat(rotvec / angle, angle), quat)
+        return pos, quat
+
+    def _geometry(self) -> tuple[float, float]:
+        """Bin floor height and far-wall inner x of this episode."""
+        return (
+            self._episode["table_offset_z"],
+            self._episode["table_offset_x"] + BIN_INNER_HALF_X,
+        )
+
+    def _info(self, obs: Mapping[str, FloatArray], *, physics_error: bool) -> dict[str, Any]:
+        floor_z, wall_x = self._geometry()
+        obj = self._object_pose()
+        terms = reward_terms(obs["achieved_goal"], obs["desired_goal"], obj, floor_z, wall_x, self.weights)
+        info: dict[str, Any] = {
+            "is_success": np.bool_(terms["is_success"]),
+            "pos_diff": np.float64(100.0 * terms["pos_diff"]),
+            "rot_diff": np.float64(math.degrees(float(terms["rot_diff"]))),
+            "occlusion_penalty": np.float64(terms["occlusion_penalty"]),
+            "pose_reward": np.float64(terms["pose_reward"]),
+            "object_pose": obj,
+            "floor_z": np.float64(floor_z),
+            "wall_x": np.float64(wall_x),
+            "object_size": self._object_size.copy(),
+            "occlusion_type": np.int64(OCCLUSION_TYPES.index(self._current_type)),
+            "physics_error": np.bool_(physics_error),
+            "_reward": float(terms["reward"]),
+        }
+        if self.lift_at_end:
+            info["lift_success"] = np.bool_(False)
+        return info
+
+    def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
+        """Reward of (relabelled) transitions, batched over any leading dimensions.
+
+        ``info`` is the transitions' info: one dict, a dict of arrays, or a sequence of dicts.
+        The geometry (box pose, floor height, wall x) comes from it, never from the env's state.
+        """
+        achieved = np.asarray(achieved_goal, dtype=np.float64)
+        desired = np.asarray(desired_goal, dtype=np.float64)
+        if achieved.shape[-1:] != (7,) or desired.shape != achieved.shape:
+            raise ValueError(
+                f"goals must have the same shape (..., 7); got {achieved.shape} and {desired.shape}"
+            )
+        geometry = geometry_from_info(info, achieved.shape[:-1])
+        return reward_terms(achieved, desired, **geometry, weights=self.weights)["reward"]
+
+    def _update_target(self) -> None:
+        """Move the see-through goal gripper onto the box (once per step; cosmetic)."""
+        _, data, ids = self._md()
+        obj = self._object_pose()
+        pos = obj[:3] + _rotate(obj[3:], self._goal[:3])
+        data.mocap_pos[ids.target_mocap] = pos
+        data.mocap_quat[ids.target_mocap] = quat_mul(obj[3:], self._goal[3:])
+
+    # --- rendering and lifecycle -------------------------------------------------------------
+
+    def render(self) -> Any:
+        if self.render_mode is None:
+            raise ValueError(
+                "render() needs render_mode; create the env with render_mode="
+                f"one of {list(RENDER_MODES)}"
+            )
+        model, data, _ = self._md()
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            self._renderer = MujocoRenderer(
+                model, data, width=self.width, height=self.height, camera_name=self.camera
+            )
+        mujoco.mj_forward(model, data)
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
+def _rotate(quat: FloatArray, vec: FloatArray) -> FloatArray:
+    out = np.empty(3)
+    mujoco.mju_rotVecQuat(out, vec, quat)
+    return out
+
+
+def _copy_obs(obs: Mapping[str, FloatArray]) -> dict[str, FloatArray]:
+    return {key: value.copy() for key, value in obs.items()}
+
+
+def _public(info: Mapping[str, Any]) -> dict[str, Any]:
+    return {key: (value.copy() if isinstance(value, np.ndarray) else value) for key, value in info.items() if not key.startswith("_")}
+
+
+def _object_size_ranges(object_size: Any) -> dict[str, Range]:
+    """``(x, y, z)`` or ``((lo, hi), (lo, hi), (lo, hi))`` → per-axis ranges, validated."""
+    try:
+        axes = list(object_size)
+        if len(axes) != 3:
+            raise ValueError
+        ranges = [Range.of(axis) for axis in axes]
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"object_size={object_size!r} must be full extents (x, y, z) or three (min, max) pairs"
+        ) from None
+    for axis, rng in zip("xyz", ranges, strict=True):
+        if not (0.01 <= rng.low and rng.high <= 0.4):
+            raise ValueError(f"object_size {axis} range {rng.as_tuple()} must lie within [0.01, 0.4] m")
+    return {f"object_size_{axis}": rng for axis, rng in zip("xyz", ranges, strict=True)}
