@@ -213,14 +213,7 @@ class OccludedGraspEnv(GoalEnv):  # type: ignore[misc]
         self.width, self.height = width, height
 
         self.action_space = spaces.Box(-1.0, 1.0, (self.controller.action_dim,), np.float32)
-        obs_dim = 21 if controller == "osc6d" else 9
-        self.observation_space = spaces.Dict(
-            {
-                "observation": spaces.Box(-np.inf, np.inf, (obs_dim,), np.float64),
-                "achieved_goal": spaces.Box(-np.inf, np.inf, (7,), np.float64),
-                "desired_goal": spaces.Box(-np.inf, np.inf, (7,), np.float64),
-            }
-        )
+        self.observation_space = _observation_space(controller)
 
         self.model: mujoco.MjModel | None = None
         self.data: mujoco.MjData | None = None
@@ -597,6 +590,26 @@ class OccludedGraspEnv(GoalEnv):  # type: ignore[misc]
         state = self.__dict__.copy()
         state["_renderer"] = None
         return state
+
+
+#: Loose bounds: positions within this many metres of the origin (the arm reaches about 0.9 m).
+POSITION_BOUND: Final = 5.0
+
+
+def _observation_space(controller: str) -> spaces.Dict:
+    """Finite bounds (quaternion parts within ±1, angles within ±π) so checkers see real limits."""
+    pose_low = np.array([-POSITION_BOUND] * 3 + [-1.0] * 4)
+    if controller == "osc6d":
+        obs_low = np.tile(pose_low, 3)
+    else:
+        obs_low = np.tile([-POSITION_BOUND, -POSITION_BOUND, -math.pi], 3)
+
+    def box(low: FloatArray) -> spaces.Box:
+        return spaces.Box(low, -low, dtype=np.float64)
+
+    return spaces.Dict(
+        {"observation": box(obs_low), "achieved_goal": box(pose_low), "desired_goal": box(pose_low)}
+    )
 
 
 def _rotate(quat: FloatArray, vec: FloatArray) -> FloatArray:

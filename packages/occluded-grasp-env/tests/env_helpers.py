@@ -1,0 +1,33 @@
+"""Helpers shared by the env tests."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+import occluded_grasp_env  # noqa: F401  (registers the ids)
+
+IDS = ["OccludedGrasp-Ground-v0", "OccludedGrasp-Side-v0", "OccludedGrasp-None-v0", "OccludedGrasp-Mixed-v0"]
+
+
+def make(env_id: str = "OccludedGrasp-Ground-v0", **kwargs: Any) -> gymnasium.Env[Any, Any]:
+    return gymnasium.make(env_id, **kwargs)
+
+
+def grip_site(env: gymnasium.Env[Any, Any]) -> np.ndarray:
+    u = env.unwrapped
+    return u.data.site_xpos[u.ids.grip_site].copy()  # type: ignore[attr-defined,no-any-return]
+
+
+def move_grip_site(env: gymnasium.Env[Any, Any], target: Any, steps: int) -> dict[str, Any]:
+    """Drive the grip site towards ``target`` with position-only osc6d actions."""
+    info: dict[str, Any] = {}
+    for _ in range(steps):
+        action = np.zeros(env.action_space.shape)
+        action[:3] = np.clip((np.asarray(target) - grip_site(env)) / 0.03, -1.0, 1.0)
+        _, _, _, _, info = env.step(action)
+    return info
+
