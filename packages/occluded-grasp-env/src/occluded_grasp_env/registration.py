@@ -28,7 +28,11 @@ def make_env(**kwargs: Any) -> OccludedGraspEnv:
     """Entry point of the registered ids: rejects unknown keywords with the allowed ones."""
     unknown = sorted(set(kwargs) - set(_ALLOWED))
     if unknown:
-        raise TypeError(f"unknown env argument(s) {unknown}; allowed: {list(_ALLOWED)}")
+        # Python's own wording, which tools such as TorchRL's GymEnv recognise and recover from.
+        names = ", ".join(repr(name) for name in unknown)
+        raise TypeError(
+            f"OccludedGraspEnv got an unexpected keyword argument {names}; allowed: {list(_ALLOWED)}"
+        )
     return OccludedGraspEnv(**kwargs)
 
 

@@ -1,0 +1,128 @@
+"""The operational-space controller: goals, both torque laws, the xz mapping, limits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from env_helpers import grip_site, make, move_grip_site
+
+from occluded_grasp_env.controllers import (
+    POSITION_HIGH,
+    POSITION_LOW,
+    Gains,
+    orientation_error,
+    rotation_about_y,
+    rotation_from_vector,
+)
+
+
+def test_orientation_error_equals_the_column_cross_sum() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        goal = rotation_from_vector(rng.normal(size=3))
+        cur = rotation_from_vector(rng.normal(size=3))
+        expected = 0.5 * sum(np.cross(cur[:, i], goal[:, i]) for i in range(3))
+        np.testing.assert_allclose(orientation_error(goal, cur), expected, atol=1e-12)
+
+
+def test_rotation_from_vector_matches_rotation_about_y() -> None:
+    np.testing.assert_allclose(rotation_from_vector(np.array([0, 0.3, 0])), rotation_about_y(0.3), atol=1e-12)
+    np.testing.assert_array_equal(rotation_from_vector(np.zeros(3)), np.eye(3))
+
+
+@pytest.mark.parametrize("law", ["impedance", "operational"])
+@pytest.mark.parametrize("physics", ["fast", "reference"])
+def test_both_laws_track_a_position_goal(law: str, physics: str) -> None:
+    env = make(osc_law=law, physics=physics, joint_noise=0.0)
+    env.reset(seed=0)
+    target = np.array([0.52, 0.05, 0.2])
+    move_grip_site(env, target, 8)
+    assert np.linalg.norm(grip_site(env) - target) < 0.01
+
+
+@pytest.mark.parametrize("law", ["impedance", "operational"])
+def test_a_single_step_moves_by_the_step_size(law: str) -> None:
+    env = make(osc_law=law, joint_noise=0.0)
+    env.reset(seed=0)
+    start = grip_site(env)
+    env.step(np.array([0, 0, 1.0, 0, 0, 0]))
+    moved = grip_site(env) - start
+    assert 0.02 < moved[2] <= 0.031  # 0.03 m per unit action, tracked within 0.5 s
+    assert np.linalg.norm(moved[:2]) < 0.005
+
+
+def test_rotation_action_turns_the_hand_about_world_z() -> None:
+    env = make(joint_noise=0.0)
+    env.reset(seed=0)
+    u = env.unwrapped
+    before = u.data.site_xmat[u.ids.grip_site].reshape(3, 3).copy()
+    for _ in range(3):
+        env.step(np.array([0, 0, 0, 0, 0, 1.0]))
+    after = u.data.site_xmat[u.ids.grip_site].reshape(3, 3)
+    turn = after @ before.T
+    angle = np.arctan2(turn[1, 0], turn[0, 0])
+    commanded = 3 * 0.2 / np.sqrt(3)  # each goal is relative to the pose reached, so lag adds up
+    assert 0.5 * commanded < angle <= commanded + 0.01
+
+
+def test_goal_is_clipped_to_the_workspace() -> None:
+    env = make(joint_noise=0.0)
+    env.reset(seed=0)
+    for _ in range(12):
+        env.step(np.array([0, 0, 1.0, 0, 0, 0]))
+    ctrl = env.unwrapped.controller
+    assert ctrl.goal_pos[2] == pytest.approx(POSITION_HIGH[2])
+    assert np.all(ctrl.goal_pos >= POSITION_LOW) and np.all(ctrl.goal_pos <= POSITION_HIGH)
+    assert grip_site(env)[2] == pytest.approx(POSITION_HIGH[2], abs=0.01)
+
+
+def test_infeasible_goals_are_rejected_and_the_old_goal_kept() -> None:
+    import mujoco
+
+    env = make(joint_noise=0.0)
+    env.reset(seed=0)
+    u = env.unwrapped
+    ctrl = u.controller
+    held = ctrl.goal_pos.copy()
+    u.data.qpos[6] = u.ids.arm_joint_high[6] - 0.05  # inside the 0.1 rad margin
+    mujoco.mj_forward(u.model, u.data)
+    assert not ctrl.set_action(u.model, u.data, u.ids, np.array([0.5, 0, 0, 0, 0, 0]), 0.03, 0.2)
+    assert ctrl.rejected_goals == 1
+    np.testing.assert_array_equal(ctrl.goal_pos, held)
+    u.data.qpos[6] = 0.0
+    mujoco.mj_forward(u.model, u.data)
+    assert ctrl.set_action(u.model, u.data, u.ids, np.array([0.5, 0, 0, 0, 0, 0]), 0.03, 0.2)
+    assert not np.array_equal(ctrl.goal_pos, held)
+
+
+def test_xz_controller_has_3d_actions_and_9d_observations() -> None:
+    env = make(controller="xz", joint_noise=0.0)
+    obs, _ = env.reset(seed=0)
+    assert env.action_space.shape == (3,)
+    assert obs["observation"].shape == (9,)
+    hand_x, hand_z, hand_pitch = obs["observation"][:3]
+    assert (hand_x, hand_z) == pytest.approx((0.4915, 0.2450), abs=3e-3)
+    assert hand_pitch == pytest.approx(0.0, abs=0.05)  # pointing down
+    assert obs["observation"][5] == pytest.approx(-np.pi / 2, abs=1e-6)  # flat box
+    start_y = grip_site(env)[1]
+    for _ in range(4):
+        obs, *_ = env.step(np.array([1.0, -0.5, 1.0]))
+    assert grip_site(env)[1] == pytest.approx(start_y, abs=2e-3)  # stays in the x-z plane
+    assert 0.3 < obs["observation"][2] <= 4 * 0.2 + 0.02  # pitched about +y, with tracking lag
+
+
+def test_gains_validate_and_derive_critical_damping() -> None:
+    gains = Gains()
+    assert gains.kd_position == pytest.approx(2 * np.sqrt(300))
+    assert gains.kd_orientation == pytest.approx(2 * np.sqrt(30))
+    with pytest.raises(ValueError, match="damping_ratio"):
+        Gains(damping_ratio=-1.0)
+
+
+def test_torques_respect_actuator_limits() -> None:
+    env = make(kp_position=1e5, kp_orientation=1e4, joint_noise=0.0)
+    env.reset(seed=0)
+    u = env.unwrapped
+    env.step(np.ones(6))
+    tau = u.controller.torques(u.model, u.data, u.ids)
+    assert np.all(np.abs(tau[:5]) <= 80.0) and np.all(np.abs(tau[5:]) <= 12.0)
