@@ -21,6 +21,9 @@ def test_assets_are_installed_package_data() -> None:
 
 
 def test_distribution_records_the_assets() -> None:
+    direct_url = metadata.distribution("occluded-grasp-env").read_text("direct_url.json") or ""
+    if '"editable": true' in direct_url:
+        pytest.skip("editable install: nox -s tests checks the wheel")
     files = {str(f) for f in metadata.files("occluded-grasp-env") or []}
     for name in ASSETS:
         assert f"occluded_grasp_env/assets/{name}" in files

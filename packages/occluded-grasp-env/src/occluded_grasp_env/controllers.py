@@ -93,6 +93,16 @@ def rotation_about_y(angle: float) -> FloatArray:
 class OperationalSpaceController:
     """Maps actions to grip-site pose goals and goals to arm torques."""
 
+    @property
+    def gains(self) -> Gains:
+        return self._gains
+
+    @gains.setter
+    def gains(self, gains: Gains) -> None:
+        self._gains = gains
+        self._kp = np.repeat([gains.kp_position, gains.kp_orientation], 3)
+        self._kd = np.repeat([gains.kd_position, gains.kd_orientation], 3)
+
     def __init__(self, mapping: ControllerName, law: LawName, gains: Gains) -> None:
         if mapping not in CONTROLLERS:
             raise ValueError(f"controller={mapping!r}; allowed: {list(CONTROLLERS)}")
@@ -123,7 +133,8 @@ class OperationalSpaceController:
             self._jacr = np.zeros((3, model.nv))
             self._mass = np.zeros((model.nv, model.nv))
         mujoco.mj_jacSite(model, data, self._jacp, self._jacr, ids.grip_site)
-        jac = np.vstack((self._jacp[:, ids.arm_dof], self._jacr[:, ids.arm_dof]))
+        arm = ids.arm_dofs
+        jac = np.concatenate((self._jacp[:, arm], self._jacr[:, arm]))
         pos = data.site_xpos[ids.grip_site].copy()
         rot = data.site_xmat[ids.grip_site].reshape(3, 3).copy()
         return pos, rot, jac
@@ -186,22 +197,15 @@ class OperationalSpaceController:
     def torques(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> FloatArray:
         """Arm torques for the current goal, clipped to the actuator ranges."""
         pos, rot, jac = self._grip_state(model, data, ids)
-        qvel = data.qvel[ids.arm_dof]
-        twist = jac @ qvel
-        g = self.gains
-        wrench = np.concatenate(
-            (
-                g.kp_position * (self.goal_pos - pos) - g.kd_position * twist[:3],
-                g.kp_orientation * orientation_error(self.goal_rot, rot)
-                - g.kd_orientation * twist[3:],
-            )
-        )
-        bias = data.qfrc_bias[ids.arm_dof]
+        qvel = data.qvel[ids.arm_dofs]
+        error = np.concatenate((self.goal_pos - pos, orientation_error(self.goal_rot, rot)))
+        wrench = self._kp * error - self._kd * (jac @ qvel)
+        bias = data.qfrc_bias[ids.arm_dofs]
         if self.law == "impedance":
             tau = jac.T @ wrench + bias
         else:
             tau = self._operational(model, data, ids, jac, wrench, qvel) + bias
-        return np.clip(tau, ids.arm_ctrl_low, ids.arm_ctrl_high)
+        return np.minimum(np.maximum(tau, ids.arm_ctrl_low), ids.arm_ctrl_high)
 
     def _operational(
         self,
@@ -213,7 +217,7 @@ class OperationalSpaceController:
         qvel: FloatArray,
     ) -> FloatArray:
         mujoco.mj_fullM(model, data, self._mass)
-        mass = self._mass[np.ix_(ids.arm_dof, ids.arm_dof)]
+        mass = self._mass[ids.arm_dofs, ids.arm_dofs]
         mass_inv = np.linalg.inv(mass)
         lam = np.linalg.pinv(jac @ mass_inv @ jac.T, rcond=1e-4)
         jac_bar = mass_inv @ jac.T @ lam

@@ -16,8 +16,8 @@ def quat_mul(q1: ArrayLike, q2: ArrayLike) -> FloatArray:
     """Hamilton product ``q1 ⊗ q2``."""
     a = np.asarray(q1, dtype=np.float64)
     b = np.asarray(q2, dtype=np.float64)
-    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
+    w1, x1, y1, z1 = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    w2, x2, y2, z2 = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
     return np.stack(
         (
             w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
@@ -37,13 +37,27 @@ def quat_conj(q: ArrayLike) -> FloatArray:
 
 
 def quat_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
-    """Rotate vectors ``v`` by unit quaternions ``q`` (broadcasting)."""
+    """Rotate vectors ``v`` by unit quaternions ``q`` (broadcasting).
+
+    Written out component-wise: ``np.cross`` costs several microseconds per call, and this runs
+    a few times per env step and per reward batch.
+    """
     qa = np.asarray(q, dtype=np.float64)
     va = np.asarray(v, dtype=np.float64)
-    w = qa[..., :1]
-    u = qa[..., 1:]
-    t = 2.0 * np.cross(u, va)
-    return va + w * t + np.cross(u, t)
+    w, x, y, z = qa[..., 0], qa[..., 1], qa[..., 2], qa[..., 3]
+    vx, vy, vz = va[..., 0], va[..., 1], va[..., 2]
+    # t = 2 u × v ; v' = v + w t + u × t
+    tx = 2.0 * (y * vz - z * vy)
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return np.stack(
+        (
+            vx + w * tx + (y * tz - z * ty),
+            vy + w * ty + (z * tx - x * tz),
+            vz + w * tz + (x * ty - y * tx),
+        ),
+        axis=-1,
+    )
 
 
 def axis_angle_quat(axis: ArrayLike, angle: ArrayLike) -> FloatArray:

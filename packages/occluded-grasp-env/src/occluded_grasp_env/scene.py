@@ -55,6 +55,7 @@ class SceneIds:
     bin_body: int
     bin_geoms: np.ndarray
     gripper_geoms: np.ndarray
+    arm_dofs: slice  #: the arm's 7 dofs are contiguous; a slice indexes without a copy
     arm_ctrl_low: FloatArray
     arm_ctrl_high: FloatArray
     arm_joint_low: FloatArray
@@ -86,11 +87,18 @@ class SceneIds:
             bin_body=model.body("bin").id,
             bin_geoms=np.array([model.geom(n).id for n in BIN_GEOMS]),
             gripper_geoms=np.array([model.geom(n).id for n in GRIPPER_GEOMS]),
+            arm_dofs=_contiguous([int(j.dofadr[0]) for j in arm]),
             arm_ctrl_low=ranges[:, 0].copy(),
             arm_ctrl_high=ranges[:, 1].copy(),
             arm_joint_low=limits[:, 0].copy(),
             arm_joint_high=limits[:, 1].copy(),
         )
+
+
+def _contiguous(indices: list[int]) -> slice:
+    if indices != list(range(indices[0], indices[0] + len(indices))):
+        raise ValueError(f"expected contiguous arm dofs, got {indices}")
+    return slice(indices[0], indices[0] + len(indices))
 
 
 def compile_scene(object_size: tuple[float, float, float], preset: PhysicsPreset) -> mujoco.MjModel:

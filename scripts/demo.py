@@ -1,0 +1,125 @@
+"""The main job: roll out each occluded-grasping task and write videos, a montage and a table.
+
+Until the trained policies land (see the docs' status), the rollouts use a scripted
+*reach-the-goal* controller: it drives the gripper straight to the goal grasp. That solves the
+unoccluded task and shows why the occluded ones need more than reaching: the goal grasp there
+intersects the bin floor or wall, so the gripper stops against it.
+
+    python scripts/demo.py --out out/demo [--episodes 1] [--camera sideview]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import imageio.v3 as iio
+import numpy as np
+
+import occluded_grasp_env  # noqa: F401  (registers the ids)
+from occluded_grasp_env.goals import GRIP_SITE_OFFSET
+from occluded_grasp_env.rotations import quat_conj, quat_mul, quat_rotate
+
+SCENARIOS = ("Ground", "Side", "None")
+MAX_ROTATION = 0.2 / math.sqrt(3.0)
+MAX_TRANSLATION = 0.03
+
+
+def reach_goal_action(obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
+    """osc6d action that moves the grip site to the goal grasp, approaching along its z axis."""
+    box_pos, box_quat = info["object_pose"][:3], info["object_pose"][3:]
+    goal = obs["desired_goal"]
+    hand_quat = quat_mul(box_quat, goal[3:])
+    approach = quat_rotate(hand_quat, (0.0, 0.0, 1.0))
+    goal_site = box_pos + quat_rotate(box_quat, goal[:3]) + GRIP_SITE_OFFSET * approach
+    hand_now = obs["observation"][:7]
+    site_now = hand_now[:3] + quat_rotate(hand_now[3:], (0.0, 0.0, GRIP_SITE_OFFSET))
+    offset = goal_site - site_now
+    # Come in from 6 cm behind the grasp until aligned with the approach axis.
+    lateral = offset - (offset @ approach) * approach
+    target = goal_site - 0.06 * approach if np.linalg.norm(lateral) > 0.015 else goal_site
+    error = quat_mul(hand_quat, quat_conj(hand_now[3:]))
+    if error[0] < 0.0:
+        error = -error
+    angle = 2.0 * math.acos(min(1.0, error[0]))
+    rotvec = error[1:] / max(1e-9, math.sin(angle / 2.0)) * angle if angle > 1e-6 else np.zeros(3)
+    action = np.concatenate(((target - site_now) / MAX_TRANSLATION, rotvec / MAX_ROTATION))
+    return np.clip(action, -1.0, 1.0)
+
+
+def run_episode(env: gymnasium.Env[Any, Any], seed: int) -> tuple[list[np.ndarray], dict[str, Any]]:
+    obs, info = env.reset(seed=seed)
+    frames = [env.render()]
+    truncated = False
+    while not truncated:
+        obs, reward, _, truncated, info = env.step(reach_goal_action(obs, info))
+        frames.append(env.render())
+    return frames, {
+        "final_reward": float(reward),
+        "success": bool(info["is_success"]),
+        "lift_success": bool(info["lift_success"]),
+        "occlusion_penalty": float(info["occlusion_penalty"]),
+        "pos_diff_cm": float(info["pos_diff"]),
+        "rot_diff_deg": float(info["rot_diff"]),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
+    parser.add_argument("--episodes", type=int, default=1, help="episodes per scenario (>= 1)")
+    parser.add_argument("--camera", default="sideview", choices=occluded_grasp_env.CAMERAS)
+    parser.add_argument("--size", type=int, default=352, help="video frame height and width in pixels (a multiple of 16)")
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes {args.episodes}: must be >= 1")
+    if args.size % 16 or not 64 <= args.size <= 1280:
+        parser.error(f"--size {args.size}: must be a multiple of 16 within [64, 1280]")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    rows, stills = [], []
+    for name in SCENARIOS:
+        env = gymnasium.make(
+            f"OccludedGrasp-{name}-v0", render_mode="rgb_array", camera=args.camera,
+            width=args.size, height=args.size, lift_at_end=True,
+        )
+        for episode in range(args.episodes):
+            start = time.perf_counter()
+            frames, result = run_episode(env, seed=episode)
+            video = args.out / f"{name.lower()}_{episode}.mp4"
+            _write_atomically(video, lambda p, f=frames: iio.imwrite(p, np.stack(f), fps=4, extension=".mp4"))
+            rows.append({"scenario": name, "episode": episode, **result, "video": str(video),
+                         "seconds": round(time.perf_counter() - start, 2)})
+            if episode == 0:
+                stills.append(np.concatenate([frames[0], frames[len(frames) // 2], frames[-1]], axis=1))
+        env.close()
+
+    montage = args.out / "montage.png"
+    _write_atomically(montage, lambda p: iio.imwrite(p, np.concatenate(stills, axis=0), extension=".png"))
+    _write_atomically(args.out / "results.json", lambda p: Path(p).write_text(json.dumps(rows, indent=2)))
+    print("Scripted reach-the-goal controller (not a learned policy); success = policy phase, lift after it.")
+    print(f"{'scenario':9s} {'ep':>2s} {'success':>7s} {'lift':>5s} {'final reward':>12s} {'penalty':>8s}")
+    for r in rows:
+        print(f"{r['scenario']:9s} {r['episode']:2d} {r['success']!s:>7s} {r['lift_success']!s:>5s} "
+              f"{r['final_reward']:12.2f} {r['occlusion_penalty']:8.2f}")
+    print(f"wrote {len(rows)} videos, {montage} and {args.out / 'results.json'}")
+    return 0
+
+
+def _write_atomically(path: Path, write: Any) -> None:
+    """Write to a temporary sibling, then rename, so no half-written file is ever left."""
+    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
