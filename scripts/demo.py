@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -24,34 +23,9 @@ import imageio.v3 as iio
 import numpy as np
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
-from occluded_grasp_env.goals import GRIP_SITE_OFFSET
-from occluded_grasp_env.rotations import quat_conj, quat_mul, quat_rotate
+from occluded_grasp_env.scripted import reach_goal_action
 
 SCENARIOS = ("Ground", "Side", "None")
-MAX_ROTATION = 0.2 / math.sqrt(3.0)
-MAX_TRANSLATION = 0.03
-
-
-def reach_goal_action(obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
-    """osc6d action that moves the grip site to the goal grasp, approaching along its z axis."""
-    box_pos, box_quat = info["object_pose"][:3], info["object_pose"][3:]
-    goal = obs["desired_goal"]
-    hand_quat = quat_mul(box_quat, goal[3:])
-    approach = quat_rotate(hand_quat, (0.0, 0.0, 1.0))
-    goal_site = box_pos + quat_rotate(box_quat, goal[:3]) + GRIP_SITE_OFFSET * approach
-    hand_now = obs["observation"][:7]
-    site_now = hand_now[:3] + quat_rotate(hand_now[3:], (0.0, 0.0, GRIP_SITE_OFFSET))
-    offset = goal_site - site_now
-    # Come in from 6 cm behind the grasp until aligned with the approach axis.
-    lateral = offset - (offset @ approach) * approach
-    target = goal_site - 0.06 * approach if np.linalg.norm(lateral) > 0.015 else goal_site
-    error = quat_mul(hand_quat, quat_conj(hand_now[3:]))
-    if error[0] < 0.0:
-        error = -error
-    angle = 2.0 * math.acos(min(1.0, error[0]))
-    rotvec = error[1:] / max(1e-9, math.sin(angle / 2.0)) * angle if angle > 1e-6 else np.zeros(3)
-    action = np.concatenate(((target - site_now) / MAX_TRANSLATION, rotvec / MAX_ROTATION))
-    return np.clip(action, -1.0, 1.0)
 
 
 def run_episode(env: gymnasium.Env[Any, Any], seed: int) -> tuple[list[np.ndarray], dict[str, Any]]:

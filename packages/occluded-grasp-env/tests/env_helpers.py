@@ -9,6 +9,7 @@ import gymnasium
 import numpy as np
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
+from occluded_grasp_env.scripted import move_towards
 
 IDS = ["OccludedGrasp-Ground-v0", "OccludedGrasp-Side-v0", "OccludedGrasp-None-v0", "OccludedGrasp-Mixed-v0"]
 
@@ -25,9 +26,8 @@ def grip_site(env: gymnasium.Env[Any, Any]) -> np.ndarray:
 def move_grip_site(env: gymnasium.Env[Any, Any], target: Any, steps: int) -> dict[str, Any]:
     """Drive the grip site towards ``target`` with position-only osc6d actions."""
     info: dict[str, Any] = {}
+    obs = env.unwrapped._observe()  # type: ignore[attr-defined]
     for _ in range(steps):
-        action = np.zeros(env.action_space.shape)
-        action[:3] = np.clip((np.asarray(target) - grip_site(env)) / 0.03, -1.0, 1.0)
-        _, _, _, _, info = env.step(action)
+        obs, _, _, _, info = env.step(move_towards(obs["observation"], target))
     return info
 
