@@ -1,9 +1,9 @@
 """Project automation. Every session installs against constraints.txt in a fresh venv.
 
-    python3 -m nox -s tests      # the test suite, against the three packages built as wheels
-    python3 -m nox -s demo       # the main job: a rollout rendered to a video
-    python3 -m nox -s lint typecheck docs
-    python3 -m nox -s bench      # benchmarks (never in CI)
+python3 -m nox -s tests      # the test suite, against the three packages built as wheels
+python3 -m nox -s demo       # the main job: a rollout rendered to a video
+python3 -m nox -s lint typecheck docs
+python3 -m nox -s bench      # benchmarks (never in CI)
 """
 
 from __future__ import annotations
@@ -46,8 +46,16 @@ def install_project(session: nox.Session, *extra: str) -> None:
         for old in wheel_dir.glob("*.whl"):
             old.unlink()
     session.run(
-        "python", "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation",
-        "--wheel-dir", str(wheel_dir), *map(str, PACKAGES),
+        "python",
+        "-m",
+        "pip",
+        "wheel",
+        "--quiet",
+        "--no-deps",
+        "--no-build-isolation",
+        "--wheel-dir",
+        str(wheel_dir),
+        *map(str, PACKAGES),
     )
     wheels = sorted(str(w) for w in wheel_dir.glob("*.whl"))
     pip(session, *wheels, *extra)
@@ -61,8 +69,16 @@ def tests(session: nox.Session) -> None:
     # Run from a scratch folder so the sources in packages/*/src can never shadow the wheels.
     with session.chdir(session.create_tmp()):
         code = session.run(
-            "python", "-m", "pytest", "-c", str(ROOT / "pyproject.toml"), "--rootdir", str(ROOT),
-            *args, env=ENV, success_codes=[0, 5],
+            "python",
+            "-m",
+            "pytest",
+            "-c",
+            str(ROOT / "pyproject.toml"),
+            "--rootdir",
+            str(ROOT),
+            *args,
+            env=ENV,
+            success_codes=[0, 5],
         )
     if code is not True and code == 5:  # pragma: no cover - depends on the collection
         session.error("pytest collected no tests: the test paths or markers are wrong")
@@ -102,4 +118,4 @@ def bench(session: nox.Session) -> None:
 def docs(session: nox.Session) -> None:
     """Build the documentation site strictly (warnings are errors)."""
     pip(session, "mkdocs-material", "mkdocstrings[python]")
-    session.run("mkdocs", "build", "--strict", "--site-dir", str(ROOT / "site"))
+    session.run("mkdocs", "build", "--strict", "--site-dir", str(ROOT / "site"), env={"NO_MKDOCS_2_WARNING": "1"})

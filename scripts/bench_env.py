@@ -68,7 +68,9 @@ def bench_case(physics: str, controller: str, steps: int, seed: int = 0) -> dict
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--steps", type=int, default=400, help="env steps per case (>= 40)")
     parser.add_argument("--json", type=Path, help="also write the results here")
     args = parser.parse_args()
@@ -79,12 +81,16 @@ def main() -> None:
     fast = next(r for r in rows if r["physics"] == "fast" and r["controller"] == "osc6d")
     ref = next(r for r in rows if r["physics"] == "reference" and r["controller"] == "osc6d")
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; one process")
-    print(f"{'preset':10s} {'ctrl':6s} {'substeps':>8s} {'ctrl Hz':>7s} {'env st/s':>9s} "
-          f"{'floor st/s':>10s} {'env/floor':>9s} {'reset ms':>8s}")
+    print(
+        f"{'preset':10s} {'ctrl':6s} {'substeps':>8s} {'ctrl Hz':>7s} {'env st/s':>9s} "
+        f"{'floor st/s':>10s} {'env/floor':>9s} {'reset ms':>8s}"
+    )
     for r in rows:
-        print(f"{r['physics']:10s} {r['controller']:6s} {r['substeps']:8d} {r['control_hz']:7.0f} "
-              f"{r['env_steps_per_s']:9.1f} {r['floor_steps_per_s']:10.1f} {r['ratio_to_floor']:9.2f} "
-              f"{r['reset_ms']:8.2f}")
+        print(
+            f"{r['physics']:10s} {r['controller']:6s} {r['substeps']:8d} {r['control_hz']:7.0f} "
+            f"{r['env_steps_per_s']:9.1f} {r['floor_steps_per_s']:10.1f} {r['ratio_to_floor']:9.2f} "
+            f"{r['reset_ms']:8.2f}"
+        )
     speedup = fast["env_steps_per_s"] / ref["env_steps_per_s"]
     print(f"fast / reference (osc6d): {speedup:.1f}x")
     if args.json:

@@ -47,7 +47,9 @@ def scenario(name: str, physics: str) -> str:
     if name.startswith("tip"):
         _, gap, friction, height = name.split(":")
         env = gymnasium.make(
-            "OccludedGrasp-None-v0", wall_gap=float(gap), randomization={"table_friction": float(friction)},
+            "OccludedGrasp-None-v0",
+            wall_gap=float(gap),
+            randomization={"table_friction": float(friction)},
             **kwargs,
         )
         obs, info = env.reset(seed=0)
@@ -69,14 +71,22 @@ def scenario(name: str, physics: str) -> str:
 
 
 SCENARIOS = [
-    "rest", "slide", "lift",
-    "tip:0.05:1.0:0.12", "tip:0.05:1.0:0.115", "tip:0.04:1.0:0.12",
-    "tip:0.05:0.8:0.12", "tip:0.06:0.8:0.115", "tip:0.03:1.0:0.12",
+    "rest",
+    "slide",
+    "lift",
+    "tip:0.05:1.0:0.12",
+    "tip:0.05:1.0:0.115",
+    "tip:0.04:1.0:0.12",
+    "tip:0.05:0.8:0.12",
+    "tip:0.06:0.8:0.115",
+    "tip:0.03:1.0:0.12",
 ]
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--preset", action="append", default=[], help="extra preset name to compare")
     args = parser.parse_args()
     presets = ["reference", "fast", *args.preset]

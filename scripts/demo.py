@@ -22,7 +22,7 @@ import gymnasium
 import imageio.v3 as iio
 import numpy as np
 
-import occluded_grasp_env  # noqa: F401  (registers the ids)
+import occluded_grasp_env
 from occluded_grasp_env.scripted import reach_goal_action
 
 SCENARIOS = ("Ground", "Side", "None")
@@ -30,11 +30,11 @@ SCENARIOS = ("Ground", "Side", "None")
 
 def run_episode(env: gymnasium.Env[Any, Any], seed: int) -> tuple[list[np.ndarray], dict[str, Any]]:
     obs, info = env.reset(seed=seed)
-    frames = [env.render()]
+    frames = [np.asarray(env.render())]
     truncated = False
     while not truncated:
         obs, reward, _, truncated, info = env.step(reach_goal_action(obs, info))
-        frames.append(env.render())
+        frames.append(np.asarray(env.render()))
     return frames, {
         "final_reward": float(reward),
         "success": bool(info["is_success"]),
@@ -46,11 +46,15 @@ def run_episode(env: gymnasium.Env[Any, Any], seed: int) -> tuple[list[np.ndarra
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
     parser.add_argument("--episodes", type=int, default=1, help="episodes per scenario (>= 1)")
     parser.add_argument("--camera", default="sideview", choices=occluded_grasp_env.CAMERAS)
-    parser.add_argument("--size", type=int, default=352, help="video frame height and width in pixels (a multiple of 16)")
+    parser.add_argument(
+        "--size", type=int, default=352, help="video frame height and width in pixels (a multiple of 16)"
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
@@ -62,16 +66,27 @@ def main(argv: list[str] | None = None) -> int:
     rows, stills = [], []
     for name in SCENARIOS:
         env = gymnasium.make(
-            f"OccludedGrasp-{name}-v0", render_mode="rgb_array", camera=args.camera,
-            width=args.size, height=args.size, lift_at_end=True,
+            f"OccludedGrasp-{name}-v0",
+            render_mode="rgb_array",
+            camera=args.camera,
+            width=args.size,
+            height=args.size,
+            lift_at_end=True,
         )
         for episode in range(args.episodes):
             start = time.perf_counter()
             frames, result = run_episode(env, seed=episode)
             video = args.out / f"{name.lower()}_{episode}.mp4"
             _write_atomically(video, lambda p, f=frames: iio.imwrite(p, np.stack(f), fps=4, extension=".mp4"))
-            rows.append({"scenario": name, "episode": episode, **result, "video": str(video),
-                         "seconds": round(time.perf_counter() - start, 2)})
+            rows.append(
+                {
+                    "scenario": name,
+                    "episode": episode,
+                    **result,
+                    "video": str(video),
+                    "seconds": round(time.perf_counter() - start, 2),
+                }
+            )
             if episode == 0:
                 stills.append(np.concatenate([frames[0], frames[len(frames) // 2], frames[-1]], axis=1))
         env.close()
@@ -82,8 +97,10 @@ def main(argv: list[str] | None = None) -> int:
     print("Scripted reach-the-goal controller (not a learned policy); success = policy phase, lift after it.")
     print(f"{'scenario':9s} {'ep':>2s} {'success':>7s} {'lift':>5s} {'final reward':>12s} {'penalty':>8s}")
     for r in rows:
-        print(f"{r['scenario']:9s} {r['episode']:2d} {r['success']!s:>7s} {r['lift_success']!s:>5s} "
-              f"{r['final_reward']:12.2f} {r['occlusion_penalty']:8.2f}")
+        print(
+            f"{r['scenario']:9s} {r['episode']:2d} {r['success']!s:>7s} {r['lift_success']!s:>5s} "
+            f"{r['final_reward']:12.2f} {r['occlusion_penalty']:8.2f}"
+        )
     print(f"wrote {len(rows)} videos, {montage} and {args.out / 'results.json'}")
     return 0
 

@@ -1,6 +1,6 @@
 """Render the README picture: the goal grasp of each task, blocked by the floor or the wall.
 
-    python scripts/render_picture.py docs/images/tasks.png
+python scripts/render_picture.py docs/images/tasks.png
 """
 
 from __future__ import annotations
@@ -21,11 +21,15 @@ def main(out: Path) -> None:
     panels = []
     for name in ("Ground", "Side", "None"):
         env = gymnasium.make(
-            f"OccludedGrasp-{name}-v0", render_mode="rgb_array", camera="sideview",
-            width=480, height=360, joint_noise=0.0,
+            f"OccludedGrasp-{name}-v0",
+            render_mode="rgb_array",
+            camera="sideview",
+            width=480,
+            height=360,
+            joint_noise=0.0,
         )
         env.reset(seed=0)
-        panels.append(env.render())
+        panels.append(np.asarray(env.render()))
         env.close()
     tmp = out.with_name(f".{out.name}.tmp.png")
     iio.imwrite(tmp, np.concatenate(panels, axis=1), extension=".png")

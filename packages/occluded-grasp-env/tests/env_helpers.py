@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from typing import Any
 
 import gymnasium
@@ -30,4 +29,3 @@ def move_grip_site(env: gymnasium.Env[Any, Any], target: Any, steps: int) -> dic
     for _ in range(steps):
         obs, _, _, _, info = env.step(move_towards(obs["observation"], target))
     return info
-

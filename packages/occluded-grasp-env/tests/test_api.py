@@ -45,8 +45,17 @@ def test_spaces_and_info_keys(env_id: str) -> None:
     _, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert not terminated and not truncated
     expected = {
-        "is_success", "pos_diff", "rot_diff", "occlusion_penalty", "pose_reward", "object_pose",
-        "floor_z", "wall_x", "object_size", "occlusion_type", "physics_error",
+        "is_success",
+        "pos_diff",
+        "rot_diff",
+        "occlusion_penalty",
+        "pose_reward",
+        "object_pose",
+        "floor_z",
+        "wall_x",
+        "object_size",
+        "occlusion_type",
+        "physics_error",
     }
     assert set(info) == expected
     assert all(type(v).__module__ == "numpy" for v in info.values()), {k: type(v) for k, v in info.items()}
@@ -139,7 +148,7 @@ def test_async_vector_env_steps() -> None:
     try:
         obs, infos = envs.reset(seed=[0, 1])
         assert obs["observation"].shape == (2, 21)
-        obs, rewards, terminated, truncated, infos = envs.step(envs.action_space.sample())
+        obs, rewards, terminated, _, infos = envs.step(envs.action_space.sample())
         assert rewards.shape == (2,) and not terminated.any()
         assert infos["object_pose"].shape == (2, 7)
     finally:

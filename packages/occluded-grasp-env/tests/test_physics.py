@@ -25,7 +25,10 @@ def test_pushed_box_slides_to_the_wall(physics: str) -> None:
 @pytest.mark.parametrize("physics", ["fast", "reference"])
 def test_box_pushed_high_tips_over_against_the_wall(physics: str) -> None:
     env = make(
-        "OccludedGrasp-None-v0", physics=physics, wall_gap=0.05, joint_noise=0.0,
+        "OccludedGrasp-None-v0",
+        physics=physics,
+        wall_gap=0.05,
+        joint_noise=0.0,
         randomization={"table_friction": 1.0},
     )
     _, info = env.reset(seed=0)

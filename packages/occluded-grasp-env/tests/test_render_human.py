@@ -27,7 +27,8 @@ def test_human_render_mode_opens_a_window() -> None:
     display = f":{90 + os.getpid() % 500}"
     server = subprocess.Popen(
         ["Xvfb", display, "-screen", "0", "640x480x24", "-nolisten", "tcp"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     try:
         time.sleep(1.0)

@@ -24,7 +24,11 @@ def _random_transitions(n: int, seed: int) -> tuple[np.ndarray, np.ndarray, list
     achieved, desired, objects = poses(0.1), poses(0.1), poses(0.05)
     objects[:, :3] += [0.65, 0.0, 0.09]
     infos = [
-        {"object_pose": objects[i], "floor_z": np.float64(0.065 + 0.01 * rng.normal()), "wall_x": np.float64(0.725)}
+        {
+            "object_pose": objects[i],
+            "floor_z": np.float64(0.065 + 0.01 * rng.normal()),
+            "wall_x": np.float64(0.725),
+        }
         for i in range(n)
     ]
     return achieved, desired, infos
@@ -36,9 +40,7 @@ def test_batched_equals_loop_for_every_info_form() -> None:
     loop = np.array([env.compute_reward(a, d, i) for a, d, i in zip(achieved, desired, infos, strict=True)])
     as_list = env.compute_reward(achieved, desired, infos)
     as_object_array = env.compute_reward(achieved, desired, np.array(infos, dtype=object))
-    as_dict = env.compute_reward(
-        achieved, desired, {k: np.stack([i[k] for i in infos]) for k in infos[0]}
-    )
+    as_dict = env.compute_reward(achieved, desired, {k: np.stack([i[k] for i in infos]) for k in infos[0]})
     assert as_list.shape == (64,)
     np.testing.assert_allclose(as_list, loop, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(as_list, as_object_array)
@@ -69,7 +71,9 @@ def test_torch_twin_matches_numpy() -> None:
             *(torch.as_tensor(x, dtype=dtype) for x in (achieved, desired, obj, floor, wall))
         )
         for key in ("reward", "pose_reward", "occlusion_penalty", "pos_diff", "rot_diff"):
-            np.testing.assert_allclose(out[key].numpy(), ref[key], atol=tol * max(1.0, np.abs(ref[key]).max()))
+            np.testing.assert_allclose(
+                out[key].numpy(), ref[key], atol=tol * max(1.0, np.abs(ref[key]).max())
+            )
         if dtype == torch.float64:
             np.testing.assert_array_equal(out["is_success"].numpy(), ref["is_success"])
 

@@ -15,7 +15,11 @@ def test_stable_baselines3_sac_with_her_runs() -> None:
         "MultiInputPolicy",
         env,
         replay_buffer_class=HerReplayBuffer,
-        replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future", "copy_info_dict": True},
+        replay_buffer_kwargs={
+            "n_sampled_goal": 4,
+            "goal_selection_strategy": "future",
+            "copy_info_dict": True,
+        },
         learning_starts=80,
         batch_size=32,
         policy_kwargs={"net_arch": [32, 32]},

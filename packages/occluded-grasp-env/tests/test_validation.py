@@ -113,7 +113,10 @@ def test_fuzzed_actions_and_kwargs_keep_the_contract(
     actions: list[list[float]], physics: str, osc_law: str, gap: float, friction: float
 ) -> None:
     env = make(
-        "OccludedGrasp-Side-v0", physics=physics, osc_law=osc_law, wall_gap=gap,
+        "OccludedGrasp-Side-v0",
+        physics=physics,
+        osc_law=osc_law,
+        wall_gap=gap,
         randomization={"table_friction": friction},
     )
     obs, _ = env.reset(seed=0)

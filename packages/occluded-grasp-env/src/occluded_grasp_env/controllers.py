@@ -205,7 +205,8 @@ class OperationalSpaceController:
             tau = jac.T @ wrench + bias
         else:
             tau = self._operational(model, data, ids, jac, wrench, qvel) + bias
-        return np.minimum(np.maximum(tau, ids.arm_ctrl_low), ids.arm_ctrl_high)
+        clipped: FloatArray = np.minimum(np.maximum(tau, ids.arm_ctrl_low), ids.arm_ctrl_high)
+        return clipped
 
     def _operational(
         self,
@@ -224,4 +225,5 @@ class OperationalSpaceController:
         g = self.gains
         posture_accel = g.kp_posture * (self.posture - data.qpos[ids.arm_qpos]) - g.kd_posture * qvel
         nullspace = np.eye(7) - jac.T @ jac_bar.T
-        return jac.T @ (lam @ accel) + nullspace @ (mass @ posture_accel)
+        tau: FloatArray = jac.T @ (lam @ accel) + nullspace @ (mass @ posture_accel)
+        return tau

@@ -7,7 +7,7 @@ import dataclasses
 import io
 import math
 from collections.abc import Mapping
-from typing import Any, Final, SupportsFloat
+from typing import Any, ClassVar, Final
 
 import mujoco
 import numpy as np
@@ -21,9 +21,7 @@ with contextlib.redirect_stderr(io.StringIO()):
 from occluded_grasp_env.controllers import (
     CONTROLLERS,
     LAWS,
-    ControllerName,
     Gains,
-    LawName,
     OperationalSpaceController,
 )
 from occluded_grasp_env.goals import OCCLUSION_TYPES, OcclusionType, goal_range_for, grasp_pose
@@ -69,7 +67,7 @@ _Q_MINUS_PI: Final = axis_angle_quat((0.0, 1.0, 0.0), -math.pi)
 _Q_MINUS_HALF_PI: Final = axis_angle_quat((0.0, 1.0, 0.0), -math.pi / 2)
 
 
-class OccludedGraspEnv(GoalEnv):  # type: ignore[misc]
+class OccludedGraspEnv(GoalEnv):
     """A Franka Panda must grasp a box whose goal grasp is at first blocked by the bin.
 
     ## Description
@@ -141,7 +139,7 @@ class OccludedGraspEnv(GoalEnv):  # type: ignore[misc]
     * v0: first release.
     """
 
-    metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 2}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 2}
 
     def __init__(
         self,
@@ -384,9 +382,7 @@ class OccludedGraspEnv(GoalEnv):  # type: ignore[misc]
         quat = axis_angle_quat((0.0, 0.0, 1.0), yaw)
         data.qpos[ids.object_qpos : ids.object_qpos + 7] = np.concatenate((pos, quat))
 
-    def step(
-        self, action: Any
-    ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
         if self._last_obs is None:
             raise RuntimeError("call reset() before step()")
         act = self._validate_action(action)
@@ -568,8 +564,7 @@ class OccludedGraspEnv(GoalEnv):  # type: ignore[misc]
     def render(self) -> Any:
         if self.render_mode is None:
             raise ValueError(
-                "render() needs render_mode; create the env with render_mode="
-                f"one of {list(RENDER_MODES)}"
+                f"render() needs render_mode; create the env with render_mode=one of {list(RENDER_MODES)}"
             )
         model, data, _ = self._md()
         if self._renderer is None:
@@ -623,7 +618,11 @@ def _copy_obs(obs: Mapping[str, FloatArray]) -> dict[str, FloatArray]:
 
 
 def _public(info: Mapping[str, Any]) -> dict[str, Any]:
-    return {key: (value.copy() if isinstance(value, np.ndarray) else value) for key, value in info.items() if not key.startswith("_")}
+    return {
+        key: (value.copy() if isinstance(value, np.ndarray) else value)
+        for key, value in info.items()
+        if not key.startswith("_")
+    }
 
 
 def _object_size_ranges(object_size: Any) -> dict[str, Range]:
@@ -638,6 +637,6 @@ def _object_size_ranges(object_size: Any) -> dict[str, Range]:
             f"object_size={object_size!r} must be full extents (x, y, z) or three (min, max) pairs"
         ) from None
     for axis, rng in zip("xyz", ranges, strict=True):
-        if not (0.01 <= rng.low and rng.high <= 0.4):
+        if not (rng.low >= 0.01 and rng.high <= 0.4):
             raise ValueError(f"object_size {axis} range {rng.as_tuple()} must lie within [0.01, 0.4] m")
     return {f"object_size_{axis}": rng for axis, rng in zip("xyz", ranges, strict=True)}

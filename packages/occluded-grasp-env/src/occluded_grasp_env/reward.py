@@ -60,6 +60,9 @@ class RewardWeights:
                 raise ValueError(f"{name}={value!r} must be a finite number >= 0")
 
 
+DEFAULT_WEIGHTS: Final = RewardWeights()
+
+
 def grip_site(pose: FloatArray) -> FloatArray:
     """Grip-site position of hand-base poses ``[..., 7]``."""
     return pose[..., :3] + quat_rotate(pose[..., 3:7], (0.0, 0.0, GRIP_SITE_OFFSET))
@@ -71,7 +74,7 @@ def reward_terms(
     object_pose: ArrayLike,
     floor_z: ArrayLike,
     wall_x: ArrayLike,
-    weights: RewardWeights = RewardWeights(),
+    weights: RewardWeights = DEFAULT_WEIGHTS,
 ) -> dict[str, FloatArray]:
     """Every reward term, batched; shapes broadcast over the leading dimensions.
 
@@ -95,9 +98,7 @@ def reward_terms(
     beyond_wall = np.minimum(wall[..., None] - points[..., 0], 0.0)
     penalty = weights.beta * np.mean(np.minimum(below_floor, beyond_wall), axis=-1)
 
-    success = (
-        (penalty == 0.0) & (pos_diff < weights.success_distance) & (rot_diff < weights.success_angle)
-    )
+    success = (penalty == 0.0) & (pos_diff < weights.success_distance) & (rot_diff < weights.success_angle)
     return {
         "reward": pose_reward + penalty,
         "pose_reward": pose_reward,
@@ -118,7 +119,9 @@ def geometry_from_info(info: Any, batch_shape: tuple[int, ...]) -> dict[str, Flo
         columns = {key: _require(info, key) for key in GEOMETRY_KEYS}
         arrays = {key: np.asarray(value, dtype=np.float64) for key, value in columns.items()}
     elif isinstance(info, (Sequence, np.ndarray)):
-        items = list(np.asarray(info, dtype=object).reshape(-1)) if isinstance(info, np.ndarray) else list(info)
+        items = (
+            list(np.asarray(info, dtype=object).reshape(-1)) if isinstance(info, np.ndarray) else list(info)
+        )
         if not items or not all(isinstance(item, Mapping) for item in items):
             raise ValueError(
                 "info must be a dict or a sequence of info dicts carrying "

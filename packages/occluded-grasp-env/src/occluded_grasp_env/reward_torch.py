@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 
 from occluded_grasp_env.goals import GRIP_SITE_OFFSET
-from occluded_grasp_env.reward import MARKER_POINTS, RewardWeights
+from occluded_grasp_env.reward import DEFAULT_WEIGHTS, MARKER_POINTS, RewardWeights
 
 
 def _quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -29,9 +29,10 @@ def _quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
 
 def _quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
     w, u = q[..., :1], q[..., 1:]
-    u, v = torch.broadcast_tensors(u, v)
+    u, v = u + torch.zeros_like(v), v + torch.zeros_like(u)  # broadcast both (cross needs equal shapes)
     t = 2.0 * torch.linalg.cross(u, v, dim=-1)
-    return v + w * t + torch.linalg.cross(u, t, dim=-1)
+    rotated: torch.Tensor = v + w * t + torch.linalg.cross(u, t, dim=-1)
+    return rotated
 
 
 def reward_terms_torch(
@@ -40,7 +41,7 @@ def reward_terms_torch(
     object_pose: torch.Tensor,
     floor_z: torch.Tensor,
     wall_x: torch.Tensor,
-    weights: RewardWeights = RewardWeights(),
+    weights: RewardWeights = DEFAULT_WEIGHTS,
 ) -> dict[str, torch.Tensor]:
     """Same terms, shapes and meaning as the numpy version; computed in the inputs' dtype."""
     offset = achieved_goal.new_tensor((0.0, 0.0, GRIP_SITE_OFFSET))
@@ -60,9 +61,7 @@ def reward_terms_torch(
     below_floor = torch.clamp(points[..., 2] - floor_z[..., None], max=0.0)
     beyond_wall = torch.clamp(wall_x[..., None] - points[..., 0], max=0.0)
     penalty = weights.beta * torch.minimum(below_floor, beyond_wall).mean(dim=-1)
-    success = (
-        (penalty == 0.0) & (pos_diff < weights.success_distance) & (rot_diff < weights.success_angle)
-    )
+    success = (penalty == 0.0) & (pos_diff < weights.success_distance) & (rot_diff < weights.success_angle)
     return {
         "reward": pose_reward + penalty,
         "pose_reward": pose_reward,

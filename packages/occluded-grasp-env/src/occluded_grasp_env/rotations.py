@@ -70,7 +70,8 @@ def axis_angle_quat(axis: ArrayLike, angle: ArrayLike) -> FloatArray:
 def rotation_angle(q: ArrayLike) -> FloatArray:
     """Angle in [0, π] of the rotation ``q``; uses ``|w|`` so q and −q agree."""
     w = np.abs(np.asarray(q, dtype=np.float64)[..., 0])
-    return 2.0 * np.arccos(np.clip(w, 0.0, 1.0))
+    angle: FloatArray = 2.0 * np.arccos(np.clip(w, 0.0, 1.0))
+    return angle
 
 
 def compose_pose(
@@ -100,4 +101,5 @@ def planar_pitch(quat: ArrayLike) -> FloatArray:
     w, x, y, z = np.moveaxis(q, -1, 0)
     r02 = 2.0 * (x * z + w * y)
     r22 = 1.0 - 2.0 * (x * x + y * y)
-    return np.arctan2(r02, r22)
+    pitch: FloatArray = np.arctan2(r02, r22)
+    return pitch

@@ -16,9 +16,7 @@ ARM_JOINTS = tuple(f"joint{i}" for i in range(1, 8))
 FINGER_JOINTS = ("finger_joint1", "finger_joint2")
 FINGER_OPEN = np.array([0.04, -0.04])
 FINGER_CLOSED = np.array([0.0, 0.0])
-BIN_GEOMS = tuple(
-    f"bin_{side}_collision" for side in ("bottom", "front", "back", "left", "right")
-)
+BIN_GEOMS = tuple(f"bin_{side}_collision" for side in ("bottom", "front", "back", "left", "right"))
 GRIPPER_GEOMS = (
     "hand_collision",
     "hand_mount",
@@ -116,6 +114,6 @@ def set_box_mass(model: mujoco.MjModel, ids: SceneIds, size: FloatArray, density
     x, y, z = size
     mass = density * x * y * z
     model.body_mass[ids.object_body] = mass
-    model.body_inertia[ids.object_body] = mass / 12.0 * np.array(
-        [y * y + z * z, x * x + z * z, x * x + y * y]
+    model.body_inertia[ids.object_body] = (
+        mass / 12.0 * np.array([y * y + z * z, x * x + z * z, x * x + y * y])
     )

@@ -58,4 +58,5 @@ def reach_goal_action(obs: dict[str, FloatArray], info: dict[str, Any]) -> Float
             rotvec / (MAX_ROTATION / math.sqrt(3.0)),
         )
     )
-    return np.clip(action, -1.0, 1.0)
+    clipped: FloatArray = np.clip(action, -1.0, 1.0)
+    return clipped
