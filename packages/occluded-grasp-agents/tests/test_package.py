@@ -1,7 +1,17 @@
+from importlib import metadata, resources
+
+import pytest
+
 import occluded_grasp_agents
 
 
 def test_version_matches_distribution() -> None:
-    from importlib.metadata import version
+    assert occluded_grasp_agents.__version__ == metadata.version("occluded-grasp-agents")
 
-    assert occluded_grasp_agents.__version__ == version("occluded-grasp-agents")
+
+def test_installed_as_a_wheel_with_its_type_marker() -> None:
+    direct_url = metadata.distribution("occluded-grasp-agents").read_text("direct_url.json") or ""
+    if '"editable": true' in direct_url:
+        pytest.skip("editable install: nox -s tests checks the wheel")
+    assert "site-packages" in str(resources.files("occluded_grasp_agents"))
+    assert (resources.files("occluded_grasp_agents") / "py.typed").is_file()

@@ -1,7 +1,17 @@
+from importlib import metadata, resources
+
+import pytest
+
 import policy_selector
 
 
 def test_version_matches_distribution() -> None:
-    from importlib.metadata import version
+    assert policy_selector.__version__ == metadata.version("policy-selector")
 
-    assert policy_selector.__version__ == version("policy-selector")
+
+def test_installed_as_a_wheel_with_its_type_marker() -> None:
+    direct_url = metadata.distribution("policy-selector").read_text("direct_url.json") or ""
+    if '"editable": true' in direct_url:
+        pytest.skip("editable install: nox -s tests checks the wheel")
+    assert "site-packages" in str(resources.files("policy_selector"))
+    assert (resources.files("policy_selector") / "py.typed").is_file()
