@@ -5,7 +5,14 @@ substeps with the control held, with no controller, Python loop or observation a
 ratio env/floor says how much of the physics speed the env keeps. Reset is timed without a box
 size change (no recompile).
 
-    python scripts/bench_env.py [--steps 400] [--json FILE]
+Two action sources: ``random`` (uniform actions; the arm mostly moves in free space) and ``push``
+(a scripted gripper that presses the ground box against the far wall, the contact-rich states
+that training spends most of its time in).
+
+The machine is noisy, so every case runs ``--repeats`` times, interleaved with the other cases,
+and the table gives medians.
+
+    python scripts/bench_env.py [--steps 200] [--repeats 3] [--json FILE]
 """
 
 from __future__ import annotations
@@ -23,23 +30,37 @@ import mujoco
 import numpy as np
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
+from occluded_grasp_env.scripted import move_towards
 
-CASES = [("fast", "osc6d"), ("fast", "xz"), ("reference", "osc6d"), ("reference", "xz")]
+CASES = [
+    ("fast", "osc6d", "random"),
+    ("fast", "xz", "random"),
+    ("reference", "osc6d", "random"),
+    ("reference", "xz", "random"),
+    ("fast", "osc6d", "push"),
+    ("reference", "osc6d", "push"),
+]
+#: Grip-site waypoints of the push: in front of the box's near face, then into it towards the wall.
+PUSH_PATH = [(0.55, 0.0, 0.16), (0.55, 0.0, 0.1), (0.62, 0.0, 0.1), (0.76, 0.0, 0.09)]
 
 
-def bench_case(physics: str, controller: str, steps: int, seed: int = 0) -> dict[str, Any]:
+def push_action(obs: dict[str, np.ndarray], t: int) -> np.ndarray:
+    return move_towards(obs["observation"], PUSH_PATH[min(t // 4, len(PUSH_PATH) - 1)])
+
+
+def bench_case(physics: str, controller: str, policy: str, steps: int, seed: int = 0) -> dict[str, Any]:
     env = gymnasium.make("OccludedGrasp-Ground-v0", physics=physics, controller=controller)
     u: Any = env.unwrapped
     env.action_space.seed(seed)
-    env.reset(seed=seed)
+    obs, _ = env.reset(seed=seed)
     states, elapsed = [], 0.0
     for t in range(steps):
         if t and t % 40 == 0:
-            env.reset()
-        action = env.action_space.sample()
+            obs, _ = env.reset()
+        action = env.action_space.sample() if policy == "random" else push_action(obs, t % 40)
         states.append((u.data.qpos.copy(), u.data.qvel.copy(), u.data.ctrl.copy(), u.data.act.copy()))
         start = time.perf_counter()
-        env.step(action)
+        obs, *_ = env.step(action)
         elapsed += time.perf_counter() - start
     floor = 0.0
     data = mujoco.MjData(u.model)
@@ -58,6 +79,7 @@ def bench_case(physics: str, controller: str, steps: int, seed: int = 0) -> dict
     return {
         "physics": physics,
         "controller": controller,
+        "actions": policy,
         "substeps": u.n_substeps,
         "control_hz": u.control_freq,
         "env_steps_per_s": steps / elapsed,
@@ -67,32 +89,44 @@ def bench_case(physics: str, controller: str, steps: int, seed: int = 0) -> dict
     }
 
 
+def median_row(repeats: list[dict[str, Any]]) -> dict[str, Any]:
+    row = dict(repeats[0])
+    for key in ("env_steps_per_s", "floor_steps_per_s", "ratio_to_floor", "reset_ms"):
+        row[key] = float(np.median([r[key] for r in repeats]))
+    return row
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--steps", type=int, default=400, help="env steps per case (>= 40)")
+    parser.add_argument("--steps", type=int, default=200, help="env steps per case and repeat (>= 40)")
+    parser.add_argument("--repeats", type=int, default=3, help="repeats per case (>= 1); medians are shown")
     parser.add_argument("--json", type=Path, help="also write the results here")
     args = parser.parse_args()
     if args.steps < 40:
         parser.error(f"--steps {args.steps}: must be >= 40")
+    if args.repeats < 1:
+        parser.error(f"--repeats {args.repeats}: must be >= 1")
     os.environ.setdefault("MUJOCO_GL", "egl")
-    rows = [bench_case(p, c, args.steps) for p, c in CASES]
-    fast = next(r for r in rows if r["physics"] == "fast" and r["controller"] == "osc6d")
-    ref = next(r for r in rows if r["physics"] == "reference" and r["controller"] == "osc6d")
+    runs = [[bench_case(p, c, a, args.steps) for p, c, a in CASES] for _ in range(args.repeats)]
+    rows = [median_row([run[i] for run in runs]) for i in range(len(CASES))]
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; one process")
     print(
-        f"{'preset':10s} {'ctrl':6s} {'substeps':>8s} {'ctrl Hz':>7s} {'env st/s':>9s} "
+        f"{'preset':10s} {'ctrl':6s} {'actions':7s} {'substeps':>8s} {'ctrl Hz':>7s} {'env st/s':>9s} "
         f"{'floor st/s':>10s} {'env/floor':>9s} {'reset ms':>8s}"
     )
     for r in rows:
         print(
-            f"{r['physics']:10s} {r['controller']:6s} {r['substeps']:8d} {r['control_hz']:7.0f} "
+            f"{r['physics']:10s} {r['controller']:6s} {r['actions']:7s} {r['substeps']:8d} {r['control_hz']:7.0f} "
             f"{r['env_steps_per_s']:9.1f} {r['floor_steps_per_s']:10.1f} {r['ratio_to_floor']:9.2f} "
             f"{r['reset_ms']:8.2f}"
         )
-    speedup = fast["env_steps_per_s"] / ref["env_steps_per_s"]
-    print(f"fast / reference (osc6d): {speedup:.1f}x")
+    speedup = {}
+    for actions in ("random", "push"):
+        by = {r["physics"]: r for r in rows if r["controller"] == "osc6d" and r["actions"] == actions}
+        speedup[actions] = by["fast"]["env_steps_per_s"] / by["reference"]["env_steps_per_s"]
+        print(f"fast / reference (osc6d, {actions} actions): {speedup[actions]:.1f}x")
     if args.json:
         tmp = args.json.with_suffix(".tmp")
         tmp.write_text(json.dumps({"rows": rows, "fast_over_reference": speedup}, indent=2))

@@ -171,4 +171,4 @@ def test_unwrapped_exposes_mujoco_handles() -> None:
     u = make(physics="reference").unwrapped
     assert isinstance(u, OccludedGraspEnv)
     assert u.n_substeps == 500 and u.model.opt.timestep == 0.001
-    assert make().unwrapped.n_substeps == 250
+    assert make().unwrapped.n_substeps == 100

@@ -41,7 +41,7 @@ def test_box_pushed_high_tips_over_against_the_wall(physics: str) -> None:
 
 def test_fast_preset_is_cheaper_than_reference() -> None:
     fast, ref = make().unwrapped, make(physics="reference").unwrapped
-    assert fast.n_substeps * 2 == ref.n_substeps
+    assert fast.n_substeps == 100 and ref.n_substeps == 500
     assert fast.model.opt.noslip_iterations < ref.model.opt.noslip_iterations
     assert fast.control_freq == 100.0 and ref.control_freq == 1000.0
     np.testing.assert_allclose(ref.model.opt.density, 1.2)

@@ -56,7 +56,7 @@ def test_step_before_reset_explains() -> None:
         ({"wall_gap": -0.1}, "must be >= 0"),
         ({"joint_noise": -1.0}, "joint_noise"),
         ({"control_freq": 50.0}, ">= 100"),
-        ({"control_freq": 300.0}, "allowed: \\[500.0, 250.0, 100.0\\]"),
+        ({"control_freq": 300.0}, "allowed: \\[200.0, 100.0\\]"),
         ({"render_mode": "video"}, "allowed: \\[None, 'human', 'rgb_array', 'depth_array'\\]"),
         ({"camera": "eye"}, "allowed: \\['frontview'"),
         ({"width": 5000}, "width"),

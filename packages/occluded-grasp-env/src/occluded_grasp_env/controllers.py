@@ -118,8 +118,7 @@ class OperationalSpaceController:
         self.initial_rot = np.eye(3)
         self.posture = np.zeros(7)
         self.rejected_goals = 0
-        self._jacp = np.zeros((3, 0))
-        self._jacr = np.zeros((3, 0))
+        self._jac = np.zeros((6, 0))
         self._mass = np.zeros((0, 0))
 
     # --- state -------------------------------------------------------------------------------
@@ -128,16 +127,18 @@ class OperationalSpaceController:
         self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Grip-site position, rotation matrix and the 6×7 arm Jacobian (position rows first)."""
-        if self._jacp.shape[1] != model.nv:
-            self._jacp = np.zeros((3, model.nv))
-            self._jacr = np.zeros((3, model.nv))
-            self._mass = np.zeros((model.nv, model.nv))
-        mujoco.mj_jacSite(model, data, self._jacp, self._jacr, ids.grip_site)
-        arm = ids.arm_dofs
-        jac = np.concatenate((self._jacp[:, arm], self._jacr[:, arm]))
+        jac = self._full_jacobian(model, data, ids)
         pos = data.site_xpos[ids.grip_site].copy()
         rot = data.site_xmat[ids.grip_site].reshape(3, 3).copy()
-        return pos, rot, jac
+        return pos, rot, jac[:, ids.arm_dofs].copy()
+
+    def _full_jacobian(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> FloatArray:
+        """The grip site's 6×nv Jacobian, written into one preallocated buffer."""
+        if self._jac.shape[1] != model.nv:
+            self._jac = np.zeros((6, model.nv))
+            self._mass = np.zeros((model.nv, model.nv))
+        mujoco.mj_jacSite(model, data, self._jac[:3], self._jac[3:], ids.grip_site)
+        return self._jac
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> None:
         """Hold the start pose; the reference orientation is the start rotation rounded."""
@@ -195,16 +196,24 @@ class OperationalSpaceController:
     # --- goal → torques ----------------------------------------------------------------------
 
     def torques(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> FloatArray:
-        """Arm torques for the current goal, clipped to the actuator ranges."""
-        pos, rot, jac = self._grip_state(model, data, ids)
-        qvel = data.qvel[ids.arm_dofs]
-        error = np.concatenate((self.goal_pos - pos, orientation_error(self.goal_rot, rot)))
-        wrench = self._kp * error - self._kd * (jac @ qvel)
-        bias = data.qfrc_bias[ids.arm_dofs]
+        """Arm torques for the current goal, clipped to the actuator ranges.
+
+        This runs at the control rate (50 times per env step by default), so it avoids copies:
+        the grip site depends on the arm joints only, so the full Jacobian times the full joint
+        velocity is the grip-site twist.
+        """
+        jac_full = self._full_jacobian(model, data, ids)
+        rot = data.site_xmat[ids.grip_site].reshape(3, 3)
+        error = np.empty(6)
+        error[:3] = self.goal_pos - data.site_xpos[ids.grip_site]
+        error[3:] = orientation_error(self.goal_rot, rot)
+        wrench = self._kp * error - self._kd * (jac_full @ data.qvel)
+        jac = jac_full[:, ids.arm_dofs]
         if self.law == "impedance":
-            tau = jac.T @ wrench + bias
+            tau = jac.T @ wrench
         else:
-            tau = self._operational(model, data, ids, jac, wrench, qvel) + bias
+            tau = self._operational(model, data, ids, jac, wrench, data.qvel[ids.arm_dofs])
+        tau += data.qfrc_bias[ids.arm_dofs]
         clipped: FloatArray = np.minimum(np.maximum(tau, ids.arm_ctrl_low), ids.arm_ctrl_high)
         return clipped
 

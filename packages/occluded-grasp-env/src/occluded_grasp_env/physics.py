@@ -49,11 +49,12 @@ PRESETS: Final[dict[str, PhysicsPreset]] = {
         air_viscosity=2e-5,
         control_freq=1000.0,
     ),
-    # dt 2 ms with implicit damping, a shorter noslip pass, no air; torques at 100 Hz. Without the
-    # noslip pass a box pushed over against the wall stops half-way where the reference tips it.
+    # dt 5 ms with implicit damping, a shorter noslip pass, no air; torques at 100 Hz. Chosen by
+    # scripts/check_physics.py: without the noslip pass a box pushed over against the wall stops
+    # half-way where the reference tips it; pyramidal cones stop every tip.
     "fast": PhysicsPreset(
         name="fast",
-        timestep=0.002,
+        timestep=0.005,
         integrator=int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST),
         cone=int(mujoco.mjtCone.mjCONE_ELLIPTIC),
         impratio=20.0,
