@@ -118,7 +118,8 @@ def main() -> None:
     )
     for r in rows:
         print(
-            f"{r['physics']:10s} {r['controller']:6s} {r['actions']:7s} {r['substeps']:8d} {r['control_hz']:7.0f} "
+            f"{r['physics']:10s} {r['controller']:6s} {r['actions']:7s} "
+            f"{r['substeps']:8d} {r['control_hz']:7.0f} "
             f"{r['env_steps_per_s']:9.1f} {r['floor_steps_per_s']:10.1f} {r['ratio_to_floor']:9.2f} "
             f"{r['reset_ms']:8.2f}"
         )
