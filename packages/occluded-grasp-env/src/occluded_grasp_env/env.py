@@ -286,6 +286,12 @@ class OccludedGraspEnv(GoalEnv):
         """The ranges of this env's task (of the current episode's type for ``"mixed"``)."""
         return self.randomizations[self._current_type]
 
+    def set_randomization_ranges(self, ranges: Mapping[str, tuple[float, float]]) -> None:
+        """Set ranges by name on every task of this env (one call, for curricula and workers)."""
+        for randomization in self.randomizations.values():
+            for name, (low, high) in ranges.items():
+                randomization.set_range(name, low, high)
+
     @property
     def occlusion_type(self) -> OcclusionType:
         """The occlusion type of the current episode."""

@@ -1,0 +1,142 @@
+"""Training configuration: one typed dataclass, every field documented and exposed on the CLI."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import typing
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+
+def _f(default: Any, help: str, **kwargs: Any) -> Any:
+    """A dataclass field whose help text the command line shows."""
+    if isinstance(default, (list, dict)):
+        return field(default_factory=lambda: type(default)(default), metadata={"help": help, **kwargs})
+    return field(default=default, metadata={"help": help, **kwargs})
+
+
+@dataclass
+class TrainConfig:
+    """Everything a training run needs; saved as ``config.json`` in the run folder."""
+
+    env_id: str = _f("OccludedGrasp-Ground-v0", "Gymnasium id of the task")
+    env_kwargs: dict[str, Any] = _f({}, 'JSON object of env arguments, e.g. \'{"controller": "xz"}\'')
+    total_steps: int = _f(60_000, "env steps to train for (all envs together)")
+    updates_per_step: float = _f(1.0, "gradient updates per env step (the UTD ratio)")
+    batch_size: int = _f(256, "transitions per gradient update")
+    hidden_sizes: list[int] = _f([256, 256], "hidden layer widths of actor and critics")
+    actor_lr: float = _f(1e-3, "Adam learning rate of the actor")
+    critic_lr: float = _f(5e-4, "Adam learning rate of each critic")
+    alpha_lr: float = _f(1e-3, "Adam learning rate of the entropy temperature")
+    gamma: float = _f(0.99, "discount factor")
+    tau: float = _f(0.005, "soft target update rate per gradient update")
+    loss_function: str = _f("l2", "critic loss: l2 (the original SAC), l1 or smooth_l1")
+    clamp_target_q: bool = _f(True, "clamp the target min-Q at <= 0 (valid because rewards are <= 0)")
+    her_ratio: float = _f(0.6, "fraction of each batch relabelled with a future achieved goal")
+    warmup_steps: int = _f(1000, "env steps collected before the first update")
+    warmup_policy: str = _f("policy", "warm-up actions: policy (the untrained stochastic actor) or random")
+    buffer_size: int = _f(1_000_000, "replay buffer capacity in transitions")
+    adr: str = _f("none", "automatic domain randomization: none, multigrasp, physics or a JSON file")
+    num_envs: int = _f(1, "parallel envs (a ParallelEnv of worker processes when > 1)")
+    seed: int = _f(0, "seed of torch, the envs and ADR")
+    eval_interval: int = _f(4000, "env steps between deterministic evaluations (0: only at the end)")
+    eval_episodes: int = _f(10, "episodes per evaluation")
+    checkpoint_minutes: float = _f(5.0, "wall-clock minutes between training-state checkpoints")
+    threads: int = _f(0, "torch CPU threads (0: torch's default)")
+    progress: bool = _f(True, "show a progress bar")
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the first bad field and what is allowed."""
+        checks: list[tuple[bool, str]] = [
+            (self.total_steps > 0, f"total_steps={self.total_steps} must be > 0"),
+            (self.updates_per_step > 0, f"updates_per_step={self.updates_per_step} must be > 0"),
+            (self.batch_size > 0, f"batch_size={self.batch_size} must be > 0"),
+            (
+                bool(self.hidden_sizes) and all(h > 0 for h in self.hidden_sizes),
+                f"hidden_sizes={self.hidden_sizes} must be positive widths",
+            ),
+            (0.0 < self.gamma <= 1.0, f"gamma={self.gamma} must be in (0, 1]"),
+            (0.0 < self.tau <= 1.0, f"tau={self.tau} must be in (0, 1]"),
+            (
+                self.loss_function in ("l2", "l1", "smooth_l1"),
+                f"loss_function={self.loss_function!r}; allowed: ['l2', 'l1', 'smooth_l1']",
+            ),
+            (0.0 <= self.her_ratio <= 1.0, f"her_ratio={self.her_ratio} must be in [0, 1]"),
+            (self.warmup_steps >= 0, f"warmup_steps={self.warmup_steps} must be >= 0"),
+            (
+                self.warmup_policy in ("policy", "random"),
+                f"warmup_policy={self.warmup_policy!r}; allowed: ['policy', 'random']",
+            ),
+            (self.buffer_size >= self.batch_size, f"buffer_size={self.buffer_size} must be >= batch_size"),
+            (self.num_envs >= 1, f"num_envs={self.num_envs} must be >= 1"),
+            (self.eval_interval >= 0, f"eval_interval={self.eval_interval} must be >= 0"),
+            (self.eval_episodes >= 1, f"eval_episodes={self.eval_episodes} must be >= 1"),
+            (self.checkpoint_minutes > 0, f"checkpoint_minutes={self.checkpoint_minutes} must be > 0"),
+            (self.threads >= 0, f"threads={self.threads} must be >= 0"),
+            (all(isinstance(k, str) for k in self.env_kwargs), "env_kwargs must be a JSON object"),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise ValueError(message)
+        for lr in ("actor_lr", "critic_lr", "alpha_lr"):
+            if not getattr(self, lr) > 0:
+                raise ValueError(f"{lr}={getattr(self, lr)} must be > 0")
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, values: dict[str, Any]) -> TrainConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown config field(s) {unknown}; allowed: {sorted(known)}")
+        return cls(**values)
+
+
+def add_config_arguments(parser: argparse.ArgumentParser, cls: type[Any] = TrainConfig) -> None:
+    """One ``--flag`` per dataclass field, typed and with the field's help text."""
+    hints = typing.get_type_hints(cls)
+    for f in fields(cls):
+        flag = "--" + f.name.replace("_", "-")
+        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        kind = hints[f.name]
+        helptext = f"{f.metadata.get('help', '')} (default: {json.dumps(default)})"
+        if kind is bool:
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=default, help=helptext)
+        elif typing.get_origin(kind) is list:
+            parser.add_argument(flag, type=int, nargs="+", default=default, help=helptext)
+        elif typing.get_origin(kind) is dict:
+            parser.add_argument(flag, type=_json_object, default=default, help=helptext)
+        else:
+            parser.add_argument(flag, type=kind, default=default, help=helptext)
+
+
+def config_from_args(args: argparse.Namespace, cls: type[Any] = TrainConfig) -> Any:
+    return cls(**{f.name: getattr(args, f.name) for f in fields(cls)})
+
+
+def _json_object(text: str) -> dict[str, Any]:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise argparse.ArgumentTypeError(f"not valid JSON ({err.msg}): {text!r}") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"must be a JSON object, got {text!r}")
+    return value
+
+
+def load_json(path: Path) -> dict[str, Any]:
+    """Read a JSON object file, naming the file in any error."""
+    try:
+        value = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: no such file") from None
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{path}: not valid JSON ({err.msg} at line {err.lineno})") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{path}: expected a JSON object")
+    return value

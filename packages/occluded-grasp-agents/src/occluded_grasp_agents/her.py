@@ -1,0 +1,50 @@
+"""Hindsight relabelling on TorchRL's ``HERReplayBuffer`` with the env's own torch reward."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import HERReplayBuffer, LazyTensorStorage
+
+from occluded_grasp_env.reward import RewardWeights
+from occluded_grasp_env.reward_torch import reward_terms_torch
+
+#: Where the relabelled reward finds the transition's geometry (TorchRL's GymEnv puts the env's
+#: info entries next to the observation once ``auto_register_info_dict()`` is called).
+ACHIEVED_GOAL_KEY = ("next", "achieved_goal")
+GEOMETRY_KEYS = (("next", "object_pose"), ("next", "floor_z"), ("next", "wall_x"))
+
+
+def make_reward_fn(weights: RewardWeights) -> Callable[[TensorDictBase], torch.Tensor]:
+    """The env's reward, recomputed from each relabelled transition's stored data."""
+
+    def reward_fn(td: TensorDictBase) -> torch.Tensor:
+        terms = reward_terms_torch(
+            td.get(ACHIEVED_GOAL_KEY),
+            td.get("desired_goal"),
+            *(td.get(key) for key in GEOMETRY_KEYS),
+            weights=weights,
+        )
+        return terms["reward"].unsqueeze(-1)
+
+    return reward_fn
+
+
+def make_replay_buffer(
+    capacity: int, batch_size: int, her_ratio: float, weights: RewardWeights
+) -> HERReplayBuffer:
+    """A "future"-strategy HER buffer; the first ``her_ratio`` of each batch is relabelled.
+
+    ``achieved_goal_key=("next", "achieved_goal")``: the reward of a transition depends on the
+    state it leads to, and TorchRL's default would draw the goal one step early.
+    """
+    return HERReplayBuffer(
+        make_reward_fn(weights),
+        her_ratio=her_ratio,
+        strategy="future",
+        achieved_goal_key=ACHIEVED_GOAL_KEY,
+        storage=LazyTensorStorage(capacity),
+        batch_size=batch_size,
+    )

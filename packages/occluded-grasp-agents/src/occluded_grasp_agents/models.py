@@ -1,0 +1,75 @@
+"""Actor and critic networks (TorchRL modules) and the network spec stored in checkpoints."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.data import Bounded
+from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+
+#: The policy and the critics read these keys; the goal is a separate input so that hindsight
+#: relabelling (which rewrites ``desired_goal``) is seen by the networks.
+OBSERVATION_KEYS = ("observation", "desired_goal")
+
+
+@dataclass(frozen=True)
+class NetworkSpec:
+    """What it takes to rebuild the networks of a checkpoint."""
+
+    observation_dim: int
+    goal_dim: int
+    action_dim: int
+    hidden_sizes: tuple[int, ...]
+
+    def to_json(self) -> dict[str, object]:
+        return {**asdict(self), "hidden_sizes": list(self.hidden_sizes)}
+
+    @classmethod
+    def from_json(cls, values: dict[str, object]) -> NetworkSpec:
+        return cls(
+            observation_dim=int(values["observation_dim"]),  # type: ignore[call-overload]
+            goal_dim=int(values["goal_dim"]),  # type: ignore[call-overload]
+            action_dim=int(values["action_dim"]),  # type: ignore[call-overload]
+            hidden_sizes=tuple(int(h) for h in values["hidden_sizes"]),  # type: ignore[attr-defined]
+        )
+
+
+def make_actor(spec: NetworkSpec) -> ProbabilisticActor:
+    """Tanh-Gaussian policy: MLP → (loc, scale) → TanhNormal on [−1, 1]."""
+    mlp = MLP(
+        in_features=spec.observation_dim + spec.goal_dim,
+        out_features=2 * spec.action_dim,
+        num_cells=list(spec.hidden_sizes),
+        activation_class=nn.ReLU,
+    )
+    module = TensorDictSequential(
+        TensorDictModule(mlp, in_keys=list(OBSERVATION_KEYS), out_keys=["actor_params"]),
+        TensorDictModule(
+            NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4),
+            in_keys=["actor_params"],
+            out_keys=["loc", "scale"],
+        ),
+    )
+    action_spec = Bounded(-torch.ones(spec.action_dim), torch.ones(spec.action_dim), (spec.action_dim,))
+    return ProbabilisticActor(
+        module,
+        in_keys=["loc", "scale"],
+        spec=action_spec,
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": -1.0, "high": 1.0},
+        return_log_prob=False,
+    )
+
+
+def make_critic(spec: NetworkSpec) -> ValueOperator:
+    """Q(o, g, a): one MLP; SACLoss makes the twin (and the targets) from its parameters."""
+    net = MLP(
+        in_features=spec.observation_dim + spec.goal_dim + spec.action_dim,
+        out_features=1,
+        num_cells=list(spec.hidden_sizes),
+        activation_class=nn.ReLU,
+    )
+    return ValueOperator(net, in_keys=[*OBSERVATION_KEYS, "action"])

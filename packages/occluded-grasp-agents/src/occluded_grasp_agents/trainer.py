@@ -1,0 +1,461 @@
+"""The training loop: SAC + HER (+ ADR) on TorchRL, resumable bit for bit on CPU.
+
+Sections: environments and collector · model and loss · buffer · the update · evaluation ·
+checkpoints. Collection is episode-aligned: every collector batch holds exactly one 40-step
+episode per env, starts with a reset seeded from the batch index, and goes into the buffer one
+env at a time, so HER's "future" goals never cross into another env's or episode's data, and a
+resumed run replays the same episodes.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.collectors import Collector
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.objectives import SoftUpdate, ValueEstimators
+from torchrl.record.loggers import CSVLogger, TensorboardLogger
+
+from occluded_grasp_agents.adr import ADR, Trial, load_adr_config
+from occluded_grasp_agents.checkpoint import save_policy_checkpoint
+from occluded_grasp_agents.config import TrainConfig
+from occluded_grasp_agents.envs import make_training_env, set_ranges
+from occluded_grasp_agents.evaluate import run_episodes, summarize
+from occluded_grasp_agents.her import make_replay_buffer
+from occluded_grasp_agents.io import (
+    flatten_state,
+    load_tensors,
+    read_json,
+    save_tensors,
+    unflatten_state,
+    write_folder_atomically,
+    write_json,
+)
+from occluded_grasp_agents.loss import ClampedTargetSACLoss
+from occluded_grasp_agents.models import NetworkSpec, make_actor, make_critic
+from occluded_grasp_env import MAX_EPISODE_STEPS, OccludedGraspEnv
+
+warnings.filterwarnings("ignore", message=".*WeightUpdaterBase.*", category=DeprecationWarning)
+
+STATE_DIR = "state"
+POLICY_DIR = "policy"
+LOG_DIR = "logs"
+#: What the buffer keeps of each transition (the env's other info entries are only logged).
+KEEP_KEYS = (
+    "observation",
+    "desired_goal",
+    "achieved_goal",
+    "action",
+    ("next", "observation"),
+    ("next", "desired_goal"),
+    ("next", "achieved_goal"),
+    ("next", "reward"),
+    ("next", "done"),
+    ("next", "terminated"),
+    ("next", "truncated"),
+    ("next", "is_success"),
+    ("next", "object_pose"),
+    ("next", "floor_z"),
+    ("next", "wall_x"),
+)
+
+
+@dataclass
+class Progress:
+    """The loop's counters; JSON in every checkpoint."""
+
+    env_steps: int = 0
+    updates: int = 0
+    batches: int = 0
+    update_debt: float = 0.0
+    next_eval: int = 0
+    wall_seconds: float = 0.0
+    last_eval: dict[str, Any] | None = None
+    trial: dict[str, Any] | None = None  #: running ADR trial: boundary, episodes left, successes
+    history: list[dict[str, Any]] = field(default_factory=list)  #: one row per evaluation
+
+
+class Trainer:
+    """Builds everything from a :class:`TrainConfig` and runs (or resumes) the loop."""
+
+    def __init__(self, config: TrainConfig, out: Path) -> None:
+        config.validate()
+        self.config = config
+        self.out = Path(out)
+        if config.threads:
+            torch.set_num_threads(config.threads)
+        torch.manual_seed(config.seed)
+
+        # --- environments and collector ----------------------------------------------------
+        probe = gymnasium.make(config.env_id, **config.env_kwargs)
+        unwrapped = probe.unwrapped
+        if not isinstance(unwrapped, OccludedGraspEnv):
+            raise ValueError(f"env_id={config.env_id!r} is not an occluded-grasp env")
+        self.weights = unwrapped.weights
+        self.spec = NetworkSpec(
+            observation_dim=int(probe.observation_space["observation"].shape[0]),  # type: ignore[index]
+            goal_dim=int(probe.observation_space["desired_goal"].shape[0]),  # type: ignore[index]
+            action_dim=int(probe.action_space.shape[0]),  # type: ignore[index]
+            hidden_sizes=tuple(config.hidden_sizes),
+        )
+        base_ranges = unwrapped.randomization
+        probe.close()
+        self.adr = (
+            None if config.adr == "none" else ADR(load_adr_config(config.adr), base_ranges, seed=config.seed)
+        )
+        self.env = make_training_env(config.env_id, config.env_kwargs, config.num_envs)
+
+        # --- model and loss ----------------------------------------------------------------
+        self.actor = make_actor(self.spec)
+        self.loss = ClampedTargetSACLoss(
+            actor_network=self.actor,
+            qvalue_network=make_critic(self.spec),
+            num_qvalue_nets=2,
+            loss_function=config.loss_function,
+            alpha_init=1.0,
+            target_entropy="auto",  # −|A|, as in the original
+            delay_qvalue=True,
+            clamp_target_q=config.clamp_target_q,
+        )
+        self.loss.make_value_estimator(ValueEstimators.TD0, gamma=config.gamma)
+        self.target_update = SoftUpdate(self.loss, tau=config.tau)
+        self.optim_actor = torch.optim.Adam(
+            self.loss.actor_network_params.values(True, True), lr=config.actor_lr
+        )
+        self.optim_critic = torch.optim.Adam(
+            self.loss.qvalue_network_params.values(True, True), lr=config.critic_lr
+        )
+        self.optim_alpha = torch.optim.Adam([self.loss.log_alpha], lr=config.alpha_lr)
+
+        # --- buffer -------------------------------------------------------------------------
+        self.buffer = make_replay_buffer(
+            config.buffer_size, config.batch_size, config.her_ratio, self.weights
+        )
+        self.progress = Progress(next_eval=config.eval_interval or config.total_steps)
+        self.batch_frames = MAX_EPISODE_STEPS * config.num_envs
+        self.collector: Collector | None = None
+        self.loggers: list[Any] = []
+
+    # --- running ----------------------------------------------------------------------------
+
+    def run(self, resume: bool = False) -> Progress:
+        """Train until ``total_steps``; with ``resume``, continue from ``out/state`` first."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        if resume:
+            self._load_state(self.out / STATE_DIR)
+        else:
+            write_json(self.out / "config.json", self.config.to_json())
+        self._open_loggers(truncate_after=self.progress.env_steps if resume else None)
+        random_frames = max(0, self.config.warmup_steps - self.progress.env_steps)
+        self.collector = Collector(
+            self.env,
+            self.actor,
+            frames_per_batch=self.batch_frames,
+            total_frames=-1,
+            reset_at_each_iter=True,
+            init_random_frames=random_frames if self.config.warmup_policy == "random" else 0,
+            exploration_type=ExplorationType.RANDOM,
+            auto_register_policy_transforms=False,  # the policy is memoryless: no InitTracker
+        )
+        iterator = iter(self.collector)
+        bar = self._progress_bar()
+        last_checkpoint = time.monotonic()
+        started = time.monotonic() - self.progress.wall_seconds
+        try:
+            while self.progress.env_steps < self.config.total_steps:
+                stats = self._collect_and_learn(iterator)
+                self.progress.wall_seconds = time.monotonic() - started
+                if self.progress.env_steps >= self.progress.next_eval:
+                    self._evaluate()
+                self._log(stats)
+                if bar is not None:
+                    bar.update(stats["frames"])
+                    bar.set_postfix(self._postfix(stats), refresh=False)
+                if time.monotonic() - last_checkpoint >= 60.0 * self.config.checkpoint_minutes:
+                    self.save()
+                    last_checkpoint = time.monotonic()
+            if (
+                self.progress.last_eval is None
+                or self.progress.last_eval["env_steps"] != self.progress.env_steps
+            ):
+                self._evaluate()
+                self._log({})
+            self.save()
+        finally:
+            if bar is not None:
+                bar.close()
+            self.collector.shutdown()
+        return self.progress
+
+    def _collect_and_learn(self, iterator: Any) -> dict[str, float]:
+        p, cfg = self.progress, self.config
+        trial = self._next_trial()
+        set_ranges(self.env, self.adr.ranges(trial) if self.adr is not None else {})
+        # Seeds per batch (not a running RNG) make every episode reproducible after a resume.
+        self.collector.set_seed(cfg.seed * 1_000_003 + p.batches * cfg.num_envs)  # type: ignore[union-attr]
+        start = time.perf_counter()
+        batch = next(iterator)
+        collect_s = time.perf_counter() - start
+        episodes = batch.reshape(cfg.num_envs, MAX_EPISODE_STEPS) if cfg.num_envs > 1 else batch[None]
+        for episode in episodes:
+            self.buffer.extend(episode.select(*KEEP_KEYS))
+        final_success = episodes[:, -1]["next", "is_success"].float().reshape(-1)
+        p.env_steps += int(batch.numel())
+        p.batches += 1
+        self._score_trial(trial, final_success)
+
+        losses: list[dict[str, float]] = []
+        start = time.perf_counter()
+        if p.env_steps >= cfg.warmup_steps:
+            p.update_debt += batch.numel() * cfg.updates_per_step
+            count = int(p.update_debt)
+            p.update_debt -= count
+            for _ in range(count):
+                losses.append(self.update(self.buffer.sample()))
+        update_s = time.perf_counter() - start
+        out = {
+            "frames": float(batch.numel()),
+            "collect_seconds": collect_s,
+            "update_seconds": update_s,
+            "updates": float(len(losses)),
+            "train_success": float(final_success.mean()),
+            "train_final_reward": float(episodes[:, -1]["next", "reward"].mean()),
+        }
+        for key in ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy"):
+            if losses:
+                out[key] = float(np.mean([loss[key] for loss in losses]))
+        return out
+
+    # --- the update ---------------------------------------------------------------------------
+
+    def update(self, sample: TensorDictBase) -> dict[str, float]:
+        """One gradient step of critics, actor and temperature, then the soft target update.
+
+        The three losses come from one forward pass of ``SACLoss``; their graphs do not share
+        trainable parameters (the actor loss uses detached critic parameters, the critic target
+        is computed without gradients), so one backward pass gives each its own gradient.
+        """
+        td = self.loss(sample)
+        total = td["loss_actor"] + td["loss_qvalue"] + td["loss_alpha"]
+        for optim in (self.optim_actor, self.optim_critic, self.optim_alpha):
+            optim.zero_grad(set_to_none=True)
+        total.backward()
+        for optim in (self.optim_actor, self.optim_critic, self.optim_alpha):
+            optim.step()
+        self.target_update.step()
+        self.progress.updates += 1
+        keys = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")
+        return {key: float(td[key].detach()) for key in keys}
+
+    # --- ADR --------------------------------------------------------------------------------
+
+    def _next_trial(self) -> Trial | None:
+        if self.adr is None:
+            return None
+        if self.progress.trial is None:
+            trial = self.adr.propose()
+            if trial is None:
+                return None
+            self.progress.trial = {"boundary": trial.boundary, "left": trial.episodes, "successes": []}
+        t = self.progress.trial
+        return Trial(boundary=int(t["boundary"]), episodes=int(t["left"]))
+
+    def _score_trial(self, trial: Trial | None, final_success: torch.Tensor) -> None:
+        if trial is None or self.adr is None or self.progress.trial is None:
+            return
+        t = self.progress.trial
+        t["successes"].extend(float(s) for s in final_success)
+        t["left"] -= int(final_success.numel())
+        if t["left"] <= 0:
+            self.adr.record(trial, float(np.mean(t["successes"])))
+            self.progress.trial = None
+
+    # --- evaluation ---------------------------------------------------------------------------
+
+    def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The current actor, deterministic, on one Gymnasium observation."""
+        td = TensorDict(
+            {k: torch.as_tensor(observation[k], dtype=torch.float32) for k in ("observation", "desired_goal")}
+        )
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            action: np.ndarray = self.actor(td)["action"].numpy().astype(np.float64)
+        return action
+
+    def _evaluate(self) -> None:
+        p, cfg = self.progress, self.config
+        ranges = self.adr.ranges() if self.adr is not None else {}
+        start = time.perf_counter()
+        results = run_episodes(self.act, cfg.env_id, cfg.env_kwargs, cfg.eval_episodes, ranges=ranges)
+        summary = summarize(results)
+        p.last_eval = {
+            "env_steps": p.env_steps,
+            "wall_seconds": round(p.wall_seconds, 1),
+            "success_rate": summary.success_rate,
+            "success_ci95": list(summary.success_ci95),
+            "mean_final_reward": summary.mean_final_reward,
+            "episodes": summary.episodes,
+            "eval_seconds": round(time.perf_counter() - start, 2),
+        }
+        p.history.append(dict(p.last_eval))
+        while p.next_eval <= p.env_steps:
+            p.next_eval += cfg.eval_interval or cfg.total_steps
+
+    # --- logging ------------------------------------------------------------------------------
+
+    def _open_loggers(self, truncate_after: int | None) -> None:
+        log_dir = self.out / LOG_DIR
+        if truncate_after is not None:
+            _truncate_csv_logs(log_dir / "csv", truncate_after)
+        self.loggers = [
+            CSVLogger(exp_name="csv", log_dir=str(log_dir)),
+            TensorboardLogger(exp_name="tensorboard", log_dir=str(log_dir)),
+        ]
+
+    def _log(self, stats: Mapping[str, float]) -> None:
+        p = self.progress
+        values = {f"train/{k}": v for k, v in stats.items() if k != "frames"}
+        values["time/wall_seconds"] = p.wall_seconds
+        values["time/env_steps_per_s"] = p.env_steps / max(p.wall_seconds, 1e-9)
+        values["time/updates"] = float(p.updates)
+        if p.last_eval is not None and p.last_eval["env_steps"] == p.env_steps:
+            values["eval/success_rate"] = p.last_eval["success_rate"]
+            values["eval/mean_final_reward"] = p.last_eval["mean_final_reward"]
+        if self.adr is not None:
+            values.update({f"adr/{k}": v for k, v in self.adr.values().items()})
+            values["adr/expansions"] = float(self.adr.expansions)
+            values["adr/shrinks"] = float(self.adr.shrinks)
+        for logger in self.loggers:
+            for name, value in values.items():
+                logger.log_scalar(name, float(value), step=p.env_steps)
+
+    def _progress_bar(self) -> Any:
+        if not self.config.progress:
+            return None
+        from tqdm import tqdm
+
+        return tqdm(
+            total=self.config.total_steps, initial=self.progress.env_steps, unit="step", dynamic_ncols=True
+        )
+
+    def _postfix(self, stats: Mapping[str, float]) -> dict[str, str]:
+        p = self.progress
+        post = {
+            "steps/s": f"{p.env_steps / max(p.wall_seconds, 1e-9):.0f}",
+            "upd/s": f"{p.updates / max(p.wall_seconds, 1e-9):.0f}",
+        }
+        if p.last_eval is not None:
+            post["eval"] = f"{p.last_eval['success_rate']:.0%}@{p.last_eval['env_steps']}"
+        return post
+
+    # --- checkpoints ----------------------------------------------------------------------------
+
+    def critic_params(self) -> dict[str, torch.Tensor]:
+        """Both critics' parameters as ``q0.*`` / ``q1.*`` state-dict entries."""
+        params = self.loss.qvalue_network_params.detach()
+        out = {}
+        for i in range(params.batch_size[0]):
+            flat = params[i].flatten_keys(".")
+            out.update({f"q{i}.{k}": v for k, v in flat.items()})
+        return out
+
+    def save(self) -> None:
+        """Policy checkpoint and full training state, each written atomically."""
+        p, cfg = self.progress, self.config
+        save_policy_checkpoint(
+            self.out / POLICY_DIR,
+            actor=self.actor,
+            critic_params=self.critic_params(),
+            spec=self.spec,
+            env_id=cfg.env_id,
+            env_kwargs=cfg.env_kwargs,
+            env_steps=p.env_steps,
+            last_eval=p.last_eval,
+            extra={"train_config": cfg.to_json()},
+        )
+        write_folder_atomically(self.out / STATE_DIR, self._write_state)
+        write_json(self.out / "history.json", p.history)
+
+    def _write_state(self, folder: Path) -> None:
+        save_tensors(folder / "loss.safetensors", self.loss.state_dict())
+        optim_tensors: dict[str, torch.Tensor] = {}
+        optim_skeletons = {}
+        for name, optim in self._optimizers().items():
+            tensors, skeleton = flatten_state(optim.state_dict(), prefix=name)
+            optim_tensors.update(tensors)
+            optim_skeletons[name] = skeleton
+        save_tensors(folder / "optimizers.safetensors", optim_tensors)
+        save_tensors(folder / "rng.safetensors", {"torch": torch.get_rng_state()})
+        self.buffer.dumps(str(folder / "buffer"))
+        write_json(
+            folder / "trainer.json",
+            {
+                "config": self.config.to_json(),
+                "progress": self.progress.__dict__,
+                "optimizers": optim_skeletons,
+                "adr": self.adr.state_dict() if self.adr is not None else None,
+            },
+        )
+
+    def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"actor": self.optim_actor, "critic": self.optim_critic, "alpha": self.optim_alpha}
+
+    def _load_state(self, folder: Path) -> None:
+        if not (folder / "trainer.json").is_file():
+            raise FileNotFoundError(
+                f"{folder}: no training state to resume (expected {folder / 'trainer.json'})"
+            )
+        meta = read_json(folder / "trainer.json")
+        saved = TrainConfig.from_json(meta["config"])
+        changed = {
+            k: (v, getattr(self.config, k))
+            for k, v in saved.to_json().items()
+            if k not in ("total_steps", "progress", "checkpoint_minutes") and v != getattr(self.config, k)
+        }
+        if changed:
+            raise ValueError(f"--resume {self.out}: the run was started with other settings: {changed}")
+        self.loss.load_state_dict(load_tensors(folder / "loss.safetensors"))
+        optim_tensors = load_tensors(folder / "optimizers.safetensors")
+        for name, optim in self._optimizers().items():
+            optim.load_state_dict(unflatten_state(meta["optimizers"][name], optim_tensors))
+        self.buffer.loads(str(folder / "buffer"))
+        if self.adr is not None:
+            self.adr.load_state_dict(meta["adr"])
+        self.progress = Progress(**meta["progress"])
+        torch.set_rng_state(load_tensors(folder / "rng.safetensors")["torch"])
+
+
+def _truncate_csv_logs(folder: Path, last_step: int) -> None:
+    """Drop log rows written after the checkpoint a run resumes from (they are redone)."""
+    if not folder.is_dir():
+        return
+    for path in folder.rglob("*.csv"):
+        rows = [
+            line for line in path.read_text().splitlines() if line and int(line.split(",")[0]) <= last_step
+        ]
+        tmp = path.with_suffix(".csv.tmp")
+        tmp.write_text("".join(f"{row}\n" for row in rows))
+        tmp.replace(path)
+
+
+def describe(progress: Progress) -> str:
+    """One line for the end of a run."""
+    eval_ = progress.last_eval or {}
+    return json.dumps(
+        {
+            "env_steps": progress.env_steps,
+            "updates": progress.updates,
+            "wall_minutes": round(progress.wall_seconds / 60, 2),
+            "eval_success": eval_.get("success_rate"),
+            "eval_mean_final_reward": eval_.get("mean_final_reward"),
+        }
+    )
