@@ -1,7 +1,11 @@
-"""Learning agents for occluded grasping (SAC + HER + ADR on TorchRL).
+"""Learning agents for occluded grasping: SAC + hindsight relabelling + ADR on TorchRL.
 
-The trainer, checkpoints and pretrained policies are being built (see the project's issue
-tracker); this release only reserves the package and its dependency set.
+``load_policy(path_or_name)`` loads a trained policy without the trainer; the command lines
+``occluded-grasp-train``, ``occluded-grasp-eval`` and ``occluded-grasp-plot`` cover the rest.
 """
 
+from occluded_grasp_agents.policy import LoadedPolicy, load_policy, pretrained_names
+
 __version__ = "0.1.0"
+
+__all__ = ["LoadedPolicy", "load_policy", "pretrained_names"]

@@ -38,7 +38,9 @@ class TrainConfig:
     her_ratio: float = _f(0.6, "fraction of each batch relabelled with a future achieved goal")
     warmup_steps: int = _f(1000, "env steps collected before the first update")
     warmup_policy: str = _f("policy", "warm-up actions: policy (the untrained stochastic actor) or random")
-    buffer_size: int = _f(1_000_000, "replay buffer capacity in transitions")
+    buffer_size: int = _f(
+        100_000, "replay buffer capacity in transitions (allocated up front, saved in checkpoints)"
+    )
     adr: str = _f("none", "automatic domain randomization: none, multigrasp, physics or a JSON file")
     num_envs: int = _f(1, "parallel envs (a ParallelEnv of worker processes when > 1)")
     seed: int = _f(0, "seed of torch, the envs and ADR")
@@ -104,7 +106,7 @@ def add_config_arguments(parser: argparse.ArgumentParser, cls: type[Any] = Train
         flag = "--" + f.name.replace("_", "-")
         default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
         kind = hints[f.name]
-        helptext = f"{f.metadata.get('help', '')} (default: {json.dumps(default)})"
+        helptext = str(f.metadata.get("help", ""))
         if kind is bool:
             parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=default, help=helptext)
         elif typing.get_origin(kind) is list:

@@ -50,8 +50,8 @@ def reward_terms_torch(
     site_d = desired_goal[..., :3] + _quat_rotate(desired_goal[..., 3:7], offset)
     pos_diff = torch.linalg.vector_norm(site_d - site_a, dim=-1)
     conj = achieved_goal[..., 3:7] * achieved_goal.new_tensor((1.0, -1.0, -1.0, -1.0))
-    w = _quat_mul(desired_goal[..., 3:7], conj)[..., 0].abs().clamp(0.0, 1.0)
-    rot_diff = 2.0 * torch.arccos(w)
+    error = _quat_mul(desired_goal[..., 3:7], conj)
+    rot_diff = 2.0 * torch.atan2(torch.linalg.vector_norm(error[..., 1:], dim=-1), error[..., 0].abs())
     pose_reward = -(weights.alpha1 * pos_diff + weights.alpha2 * rot_diff)
 
     obj_pos, obj_quat = object_pose[..., :3], object_pose[..., 3:7]

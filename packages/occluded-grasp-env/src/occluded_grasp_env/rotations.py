@@ -68,9 +68,13 @@ def axis_angle_quat(axis: ArrayLike, angle: ArrayLike) -> FloatArray:
 
 
 def rotation_angle(q: ArrayLike) -> FloatArray:
-    """Angle in [0, π] of the rotation ``q``; uses ``|w|`` so q and −q agree."""
-    w = np.abs(np.asarray(q, dtype=np.float64)[..., 0])
-    angle: FloatArray = 2.0 * np.arccos(np.clip(w, 0.0, 1.0))
+    """Angle in [0, π] of the rotation ``q``; q and −q agree.
+
+    ``2·atan2(|v|, |w|)`` equals ``2·arccos(|w|)`` for unit quaternions but keeps its precision
+    near zero, where arccos loses half the digits (which matters in float32 replay buffers).
+    """
+    qa = np.asarray(q, dtype=np.float64)
+    angle: FloatArray = 2.0 * np.arctan2(np.linalg.norm(qa[..., 1:], axis=-1), np.abs(qa[..., 0]))
     return angle
 
 

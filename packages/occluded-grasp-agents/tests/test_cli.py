@@ -1,0 +1,126 @@
+"""The command lines: --help, bad arguments, and a full train → eval → plot round."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from occluded_grasp_agents.cli import eval_main, plot_main, train_main
+
+TINY_ARGS = [
+    "--total-steps",
+    "80",
+    "--warmup-steps",
+    "40",
+    "--hidden-sizes",
+    "16",
+    "16",
+    "--batch-size",
+    "32",
+    "--buffer-size",
+    "500",
+    "--eval-interval",
+    "0",
+    "--eval-episodes",
+    "1",
+    "--no-progress",
+    "--threads",
+    "1",
+]
+
+
+@pytest.mark.parametrize("script", ["occluded-grasp-train", "occluded-grasp-eval", "occluded-grasp-plot"])
+def test_console_scripts_show_help(script: str) -> None:
+    exe = Path(sys.executable).with_name(script)
+    result = subprocess.run([str(exe), "--help"], capture_output=True, text=True, check=True)
+    assert result.stdout.startswith(f"usage: {script}")
+    if script == "occluded-grasp-train":
+        for flag in (
+            "--env-id",
+            "--env-kwargs",
+            "--total-steps",
+            "--updates-per-step",
+            "--batch-size",
+            "--hidden-sizes",
+            "--adr",
+            "--num-envs",
+            "--seed",
+            "--out",
+            "--resume",
+            "--eval-interval",
+            "--eval-episodes",
+            "--clamp-target-q",
+            "--her-ratio",
+        ):
+            assert flag in result.stdout
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--out", "X", "--adr", "harder"], "not one of ['none', 'multigrasp', 'physics']"),
+        (["--out", "X", "--batch-size", "0"], "batch_size=0 must be > 0"),
+        (["--out", "X", "--loss-function", "huber"], "allowed: ['l2', 'l1', 'smooth_l1']"),
+        (["--out", "X", "--env-kwargs", "[1]"], "must be a JSON object"),
+        (["--out", "X", "--env-kwargs", '{"physics": "slow"}'], "allowed: ['reference', 'fast']"),
+        (["--total-steps", "10"], "--out DIR is required"),
+        (["--resume", "nowhere"], "no config.json there"),
+    ],
+)
+def test_train_rejects_bad_arguments(
+    argv: list[str],
+    message: str,
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_info:
+        train_main(argv)
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_eval_and_plot_reject_bad_arguments(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    with pytest.raises(SystemExit):
+        eval_main([str(tmp_path / "missing")])
+    assert "neither a checkpoint folder nor a pretrained policy" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        plot_main([str(tmp_path), "--out", str(tmp_path / "x.png")])
+    assert "no CSV logs" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        plot_main([str(tmp_path), "--out", str(tmp_path / "x.jpg")])
+    assert "must end in .png" in capsys.readouterr().err
+
+
+def test_train_resume_eval_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = tmp_path / "run"
+    assert train_main(["--out", str(run), *TINY_ARGS]) == 0
+    with pytest.raises(SystemExit):
+        train_main(["--out", str(run), *TINY_ARGS])
+    assert "already holds a run" in capsys.readouterr().err
+    assert train_main(["--resume", str(run), "--total-steps", "120"]) == 0
+    assert json.loads((run / "policy" / "manifest.json").read_text())["env_steps"] == 120
+    capsys.readouterr()
+
+    report, video = tmp_path / "eval.json", tmp_path / "eval.gif"
+    assert (
+        eval_main(
+            [str(run / "policy"), "--episodes", "2", "--lift", "--json", str(report), "--video", str(video)]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "success" in out and "95% CI" in out and "lift success" in out
+    data = json.loads(report.read_text())
+    assert data["summary"]["episodes"] == 2 and len(data["episodes"]) == 2
+    assert data["episodes"][0]["lift_success"] in (True, False)
+    assert video.stat().st_size > 1000
+
+    png = tmp_path / "curves.png"
+    assert plot_main([str(run), "--out", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -1,0 +1,88 @@
+"""A tiny end-to-end run: trains, checkpoints, resumes exactly, evaluates, loads the policy."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+import pytest
+import torch
+from agent_helpers import train
+from safetensors.torch import load_file
+
+from occluded_grasp_agents import load_policy
+
+
+@pytest.fixture(scope="module")
+def run_dirs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("runs")
+    full, split = root / "full", root / "split"
+    train(full, total_steps=240)
+    train(split, total_steps=120)
+    train(split, resume=True, total_steps=240)
+    return {"full": full, "split": split}
+
+
+def test_run_folder_layout(run_dirs: dict[str, Path]) -> None:
+    run = run_dirs["full"]
+    assert {p.name for p in (run / "policy").iterdir()} == {
+        "actor.safetensors",
+        "critic.safetensors",
+        "manifest.json",
+    }
+    assert (run / "state" / "trainer.json").is_file()
+    assert (run / "logs" / "csv" / "scalars" / "eval" / "success_rate.csv").is_file()
+    assert list((run / "logs" / "tensorboard").glob("events.out.tfevents.*"))
+    assert not list(run.glob(".*.tmp")), "no temporary folders left behind"
+
+
+def test_resume_reproduces_an_uninterrupted_run_bit_for_bit(run_dirs: dict[str, Path]) -> None:
+    for name in ("actor.safetensors", "critic.safetensors"):
+        a = load_file(str(run_dirs["full"] / "policy" / name))
+        b = load_file(str(run_dirs["split"] / "policy" / name))
+        assert a.keys() == b.keys()
+        for key in a:
+            assert torch.equal(a[key], b[key]), f"{name}:{key} differs after resume"
+    la = load_file(str(run_dirs["full"] / "state" / "loss.safetensors"))
+    lb = load_file(str(run_dirs["split"] / "state" / "loss.safetensors"))
+    assert all(torch.equal(la[k], lb[k]) for k in la)  # targets and temperature too
+
+
+def test_resumed_logs_have_no_duplicate_steps(run_dirs: dict[str, Path]) -> None:
+    path = run_dirs["split"] / "logs" / "csv" / "scalars" / "train" / "train_final_reward.csv"
+    steps = [int(line.split(",")[0]) for line in path.read_text().splitlines()]
+    assert steps == sorted(set(steps)) == list(range(40, 241, 40))
+
+
+def test_training_updated_the_networks(run_dirs: dict[str, Path]) -> None:
+    policy = load_policy(run_dirs["full"] / "policy")
+    assert policy.manifest["env_steps"] == 240
+    assert policy.manifest["last_eval"]["env_steps"] == 240
+    fresh = train(run_dirs["full"].parent / "fresh", total_steps=40, warmup_steps=40)
+    trained = load_file(str(run_dirs["full"] / "policy" / "actor.safetensors"))
+    changed = [k for k, v in fresh.actor.state_dict().items() if not torch.equal(v, trained[k])]
+    assert changed
+
+
+def test_loaded_policy_acts_in_the_env_it_names(run_dirs: dict[str, Path]) -> None:
+    policy = load_policy(run_dirs["full"] / "policy")
+    env = gymnasium.make(policy.env_id, **policy.env_kwargs)
+    obs, info = env.reset(seed=0)
+    policy.reset(info)
+    action = policy.act(obs)
+    assert action.shape == env.action_space.shape and np.all(np.abs(action) <= 1.0)
+    np.testing.assert_array_equal(action, policy.act(obs))  # deterministic
+    q = policy.q_value(obs, action)
+    assert isinstance(q, float) and np.isfinite(q)
+    obs, *_ = env.step(action)
+    with pytest.raises(ValueError, match="expects"):
+        policy.act({"observation": np.zeros(9), "desired_goal": np.zeros(7)})
+    with pytest.raises(ValueError, match="no 'desired_goal'"):
+        policy.act({"observation": obs["observation"]})
+
+
+def test_warmup_with_random_actions_uses_the_collector_random_phase(tmp_path: Path) -> None:
+    trainer = train(tmp_path / "random", total_steps=80, warmup_steps=80, warmup_policy="random")
+    assert trainer.collector is not None and trainer.collector.init_random_frames == 80
+    assert trainer.progress.updates == 40  # updates start once the warm-up is collected
