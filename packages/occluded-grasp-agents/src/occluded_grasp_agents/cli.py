@@ -108,9 +108,8 @@ def eval_main(argv: list[str] | None = None) -> int:
     print(f"success      {summary.success_rate:6.1%}  (95% CI {low:.1%}–{high:.1%})")
     print(f"final reward {summary.mean_final_reward:7.3f}")
     if summary.lift_rate is not None and summary.lift_ci95 is not None:
-        print(
-            f"lift success {summary.lift_rate:6.1%}  (95% CI {summary.lift_ci95[0]:.1%}–{summary.lift_ci95[1]:.1%})"
-        )
+        lift_low, lift_high = summary.lift_ci95
+        print(f"lift success {summary.lift_rate:6.1%}  (95% CI {lift_low:.1%}–{lift_high:.1%})")
     if args.json is not None:
         from dataclasses import asdict
 

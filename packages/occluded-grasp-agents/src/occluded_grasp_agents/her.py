@@ -21,11 +21,9 @@ def make_reward_fn(weights: RewardWeights) -> Callable[[TensorDictBase], torch.T
     """The env's reward, recomputed from each relabelled transition's stored data."""
 
     def reward_fn(td: TensorDictBase) -> torch.Tensor:
+        object_pose, floor_z, wall_x = (td.get(key) for key in GEOMETRY_KEYS)
         terms = reward_terms_torch(
-            td.get(ACHIEVED_GOAL_KEY),
-            td.get("desired_goal"),
-            *(td.get(key) for key in GEOMETRY_KEYS),
-            weights=weights,
+            td.get(ACHIEVED_GOAL_KEY), td.get("desired_goal"), object_pose, floor_z, wall_x, weights=weights
         )
         return terms["reward"].unsqueeze(-1)
 

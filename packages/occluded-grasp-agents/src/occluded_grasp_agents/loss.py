@@ -24,10 +24,10 @@ class ClampedTargetSACLoss(SACLoss):
 
     def _make_vmap(self) -> None:
         super()._make_vmap()
-        vmapped = self._vmap_qnetworkN0
+        vmapped: Any = self._vmap_qnetworkN0  # type: ignore[has-type]
 
         def call(td: TensorDictBase, params: Any) -> TensorDictBase:
-            out = vmapped(td, params)
+            out: TensorDictBase = vmapped(td, params)
             if self.clamp_target_q and params is self.target_qvalue_network_params:
                 key = self.tensor_keys.state_action_value
                 out.set(key, out.get(key).clamp(max=0.0))

@@ -48,7 +48,7 @@ def make_actor(spec: NetworkSpec) -> ProbabilisticActor:
     module = TensorDictSequential(
         TensorDictModule(mlp, in_keys=list(OBSERVATION_KEYS), out_keys=["actor_params"]),
         TensorDictModule(
-            NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4),
+            NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4),  # type: ignore[arg-type]
             in_keys=["actor_params"],
             out_keys=["loc", "scale"],
         ),

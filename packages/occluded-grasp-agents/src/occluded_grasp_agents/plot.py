@@ -20,7 +20,8 @@ def read_scalar(run: Path, name: str) -> np.ndarray:
     if not path.is_file():
         return np.zeros((0, 2))
     rows = [line.split(",") for line in path.read_text().splitlines() if line]
-    return np.array([[float(step), float(value)] for step, value in rows]).reshape(-1, 2)
+    table: np.ndarray = np.array([[float(step), float(value)] for step, value in rows]).reshape(-1, 2)
+    return table
 
 
 def wall_clock(run: Path, steps: np.ndarray) -> np.ndarray:
@@ -28,7 +29,8 @@ def wall_clock(run: Path, steps: np.ndarray) -> np.ndarray:
     wall = read_scalar(run, "time/wall_seconds")
     if len(wall) == 0:
         return np.full(len(steps), np.nan)
-    return np.interp(steps, wall[:, 0], wall[:, 1]) / 60.0
+    minutes: np.ndarray = np.interp(steps, wall[:, 0], wall[:, 1]) / 60.0
+    return minutes
 
 
 def plot_runs(runs: list[Path], out: Path) -> None:

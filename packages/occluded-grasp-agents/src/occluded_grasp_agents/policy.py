@@ -66,8 +66,8 @@ class LoadedPolicy:
             expected = self.spec.observation_dim if key == "observation" else self.spec.goal_dim
             if value.shape[-1:] != (expected,):
                 raise ValueError(
-                    f"observation[{key!r}] has shape {tuple(value.shape)}, this policy expects (..., {expected}) "
-                    f"(trained on {self.env_id} with {self.env_kwargs})"
+                    f"observation[{key!r}] has shape {tuple(value.shape)}, this policy expects "
+                    f"(..., {expected}) (trained on {self.env_id} with {self.env_kwargs})"
                 )
             values[key] = value
         return TensorDict(values, batch_size=values["observation"].shape[:-1])
