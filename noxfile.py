@@ -109,9 +109,11 @@ def demo(session: nox.Session) -> None:
 
 @nox.session(python="3.11")
 def bench(session: nox.Session) -> None:
-    """Env throughput per preset and controller next to the physics floor (not run in CI)."""
+    """Benchmarks (never in CI): env throughput vs the physics floor; training loop vs bare loops."""
     install_project(session)
-    session.run("python", str(ROOT / "scripts" / "bench_env.py"), *session.posargs, env=ENV)
+    session.run("python", str(ROOT / "scripts" / "bench_env.py"), env=ENV)
+    session.run("python", str(ROOT / "scripts" / "check_physics.py"), env=ENV)
+    session.run("python", str(ROOT / "scripts" / "bench_agents.py"), *session.posargs, env=ENV)
 
 
 @nox.session(python="3.11")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import gymnasium
@@ -86,3 +87,15 @@ def test_warmup_with_random_actions_uses_the_collector_random_phase(tmp_path: Pa
     trainer = train(tmp_path / "random", total_steps=80, warmup_steps=80, warmup_policy="random")
     assert trainer.collector is not None and trainer.collector.init_random_frames == 80
     assert trainer.progress.updates == 40  # updates start once the warm-up is collected
+
+
+def test_parallel_envs_with_adr_run_and_log_the_boundaries(tmp_path: Path) -> None:
+    trainer = train(
+        tmp_path / "parallel", total_steps=160, warmup_steps=80, num_envs=2, adr="multigrasp", eval_interval=0
+    )
+    assert trainer.progress.env_steps == 160 and trainer.progress.batches == 2
+    assert trainer.adr is not None
+    logged = tmp_path / "parallel" / "logs" / "csv" / "scalars" / "adr" / "goal_low.csv"
+    assert logged.read_text().splitlines()[-1] == "160,1.5"
+    state = json.loads((tmp_path / "parallel" / "state" / "trainer.json").read_text())
+    assert [b["name"] for b in state["adr"]["boundaries"]] == ["goal_low", "goal_high"]

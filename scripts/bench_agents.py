@@ -1,0 +1,119 @@
+"""Training-loop throughput next to a bare update loop and a bare env loop, in the same run.
+
+The training loop's time splits into env stepping, learning (sampling + gradient steps) and
+everything else (the collector, policy inference, buffer writes, logging): that last share is the
+loop's own overhead. The bare loops measure the first two alone: plain ``env.step`` on the
+Gymnasium env and ``Trainer.update(buffer.sample())`` on the filled buffer.
+
+    python scripts/bench_agents.py [--steps 2000] [--hidden 256 256] [--batch 256] [--utd 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+import torch
+
+import occluded_grasp_env  # noqa: F401  (registers the ids)
+from occluded_grasp_agents.config import TrainConfig
+from occluded_grasp_agents.trainer import Trainer
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--steps", type=int, default=2000, help="env steps measured after the warm-up")
+    parser.add_argument("--hidden", type=int, nargs="+", default=[256, 256])
+    parser.add_argument("--batch", type=int, default=256)
+    parser.add_argument("--utd", type=float, default=1.0)
+    parser.add_argument("--env-id", default="OccludedGrasp-Ground-v0")
+    parser.add_argument("--json", type=Path, help="also write the results here")
+    args = parser.parse_args()
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    warmup = 400
+    with tempfile.TemporaryDirectory() as tmp:
+        config = TrainConfig(
+            env_id=args.env_id,
+            total_steps=warmup + args.steps,
+            warmup_steps=warmup,
+            hidden_sizes=args.hidden,
+            batch_size=args.batch,
+            updates_per_step=args.utd,
+            buffer_size=warmup + args.steps,
+            eval_interval=0,
+            eval_episodes=1,
+            checkpoint_minutes=1e6,
+            progress=False,
+        )
+        trainer = Trainer(config, Path(tmp) / "run")
+        start = time.perf_counter()
+        progress = trainer.run()
+        total = time.perf_counter() - start
+        save_start = time.perf_counter()
+        trainer.save()
+        save_s = time.perf_counter() - save_start
+        eval_s = float(progress.last_eval["eval_seconds"]) if progress.last_eval else 0.0
+        loop_s = total - save_s - eval_s
+        updates = progress.updates
+
+        # Bare update loop: the same number of updates on the filled buffer.
+        start = time.perf_counter()
+        for _ in range(updates):
+            trainer.update(trainer.buffer.sample())
+        update_s = time.perf_counter() - start
+
+    # Bare env loop: the same number of plain env steps, fixed action, resets every 40 steps.
+    env = gymnasium.make(args.env_id)
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape)
+    start = time.perf_counter()
+    for t in range(progress.env_steps):
+        if t and t % 40 == 0:
+            env.reset()
+        env.step(action)
+    env_s = time.perf_counter() - start
+
+    overhead = loop_s - update_s - env_s
+    result = {
+        "torch_threads": torch.get_num_threads(),
+        "hidden": args.hidden,
+        "batch": args.batch,
+        "utd": args.utd,
+        "env_steps": progress.env_steps,
+        "updates": updates,
+        "loop_seconds": loop_s,
+        "bare_update_seconds": update_s,
+        "bare_env_seconds": env_s,
+        "loop_env_steps_per_s": progress.env_steps / loop_s,
+        "loop_updates_per_s": updates / loop_s,
+        "bare_updates_per_s": updates / update_s,
+        "bare_env_steps_per_s": progress.env_steps / env_s,
+        "overhead_share": overhead / loop_s,
+    }
+    print(
+        f"{progress.env_steps} env steps, {updates} updates (nets {args.hidden}, batch {args.batch}, "
+        f"UTD {args.utd}, {result['torch_threads']} torch threads)"
+    )
+    print(
+        f"training loop : {loop_s:7.1f} s  {result['loop_env_steps_per_s']:7.1f} env steps/s  "
+        f"{result['loop_updates_per_s']:6.1f} updates/s"
+    )
+    print(f"bare updates  : {update_s:7.1f} s  {result['bare_updates_per_s']:6.1f} updates/s")
+    print(f"bare env      : {env_s:7.1f} s  {result['bare_env_steps_per_s']:7.1f} env steps/s")
+    print(f"loop overhead : {overhead:7.1f} s  {100 * result['overhead_share']:.1f} % of the loop")
+    if args.json:
+        tmp_path = args.json.with_suffix(".tmp")
+        tmp_path.write_text(json.dumps(result, indent=2))
+        os.replace(tmp_path, args.json)
+
+
+if __name__ == "__main__":
+    main()
