@@ -35,6 +35,7 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=256)
     parser.add_argument("--utd", type=float, default=1.0)
     parser.add_argument("--env-id", default="OccludedGrasp-Ground-v0")
+    parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     parser.add_argument("--json", type=Path, help="also write the results here")
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -52,6 +53,7 @@ def main() -> None:
             eval_episodes=1,
             checkpoint_minutes=1e6,
             progress=False,
+            threads=args.threads,
         )
         trainer = Trainer(config, Path(tmp) / "run")
         start = time.perf_counter()
@@ -63,6 +65,11 @@ def main() -> None:
         eval_s = float(progress.last_eval["eval_seconds"]) if progress.last_eval else 0.0
         loop_s = total - save_s - eval_s
         updates = progress.updates
+        in_loop = {
+            name: float(sum(float(line.split(",")[1]) for line in csv.read_text().splitlines()))
+            for name in ("collect_seconds", "update_seconds")
+            for csv in [Path(tmp) / "run" / "logs" / "csv" / "scalars" / "train" / f"{name}.csv"]
+        }
 
         # Bare update loop: the same number of updates on the filled buffer.
         start = time.perf_counter()
@@ -97,6 +104,8 @@ def main() -> None:
         "bare_updates_per_s": updates / update_s,
         "bare_env_steps_per_s": progress.env_steps / env_s,
         "overhead_share": overhead / loop_s,
+        "in_loop_collect_seconds": in_loop["collect_seconds"],
+        "in_loop_update_seconds": in_loop["update_seconds"],
     }
     print(
         f"{progress.env_steps} env steps, {updates} updates (nets {args.hidden}, batch {args.batch}, "
@@ -109,6 +118,11 @@ def main() -> None:
     print(f"bare updates  : {update_s:7.1f} s  {result['bare_updates_per_s']:6.1f} updates/s")
     print(f"bare env      : {env_s:7.1f} s  {result['bare_env_steps_per_s']:7.1f} env steps/s")
     print(f"loop overhead : {overhead:7.1f} s  {100 * result['overhead_share']:.1f} % of the loop")
+    print(
+        f"inside the loop: collection {in_loop['collect_seconds']:.1f} s (bare env {env_s:.1f} s), "
+        f"updates {in_loop['update_seconds']:.1f} s (bare {update_s:.1f} s), "
+        f"bookkeeping {loop_s - in_loop['collect_seconds'] - in_loop['update_seconds']:.1f} s"
+    )
     if args.json:
         tmp_path = args.json.with_suffix(".tmp")
         tmp_path.write_text(json.dumps(result, indent=2))

@@ -15,3 +15,5 @@ def test_installed_as_a_wheel_with_its_type_marker() -> None:
         pytest.skip("editable install: nox -s tests checks the wheel")
     assert "site-packages" in str(resources.files("occluded_grasp_agents"))
     assert (resources.files("occluded_grasp_agents") / "py.typed").is_file()
+    for name in ("multigrasp", "physics"):
+        assert (resources.files("occluded_grasp_agents") / "adr_configs" / f"{name}.json").is_file()

@@ -7,7 +7,10 @@ from collections.abc import Mapping
 from typing import Any
 
 import gymnasium
+import torch
+from torchrl.data import Unbounded
 from torchrl.envs import DoubleToFloat, EnvBase, GymEnv, ParallelEnv, TransformedEnv
+from torchrl.envs.libs.gym import default_info_dict_reader
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_env import OccludedGraspEnv, Randomization
@@ -16,14 +19,23 @@ from occluded_grasp_env import OccludedGraspEnv, Randomization
 logging.getLogger("torchrl").setLevel(logging.WARNING)
 
 
-def make_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any]) -> TransformedEnv:
-    """``GymEnv`` with the env's info entries as tensordict keys, in float32.
+#: The info entries training reads: success for the statistics and ADR, the rest for relabelling.
+#: Reading only these (not all 11) saves about 0.4 ms of TorchRL overhead per env step.
+TRAINING_INFO_KEYS = ("is_success", "object_pose", "floor_z", "wall_x")
 
-    The info entries (box pose, floor height, wall x, success) are what hindsight relabelling and
-    the success statistics read.
-    """
+
+def make_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any]) -> TransformedEnv:
+    """``GymEnv`` with the info entries training needs as tensordict keys, in float32."""
     base = GymEnv(env_id, **dict(env_kwargs))
-    base.auto_register_info_dict()
+    # Explicit specs: without them TorchRL infers shapes from a dummy rollout, which its
+    # ParallelEnv workers do not see.
+    specs = {
+        "is_success": Unbounded(shape=(), dtype=torch.bool),
+        "object_pose": Unbounded(shape=(7,), dtype=torch.float64),
+        "floor_z": Unbounded(shape=(), dtype=torch.float64),
+        "wall_x": Unbounded(shape=(), dtype=torch.float64),
+    }
+    base.set_info_dict_reader(default_info_dict_reader(list(TRAINING_INFO_KEYS), spec=specs))
     return TransformedEnv(base, DoubleToFloat())
 
 
