@@ -204,7 +204,13 @@ class Trainer:
         # Seeds per batch (not a running RNG) make every episode reproducible after a resume.
         self.collector.set_seed(cfg.seed * 1_000_003 + p.batches * cfg.num_envs)  # type: ignore[union-attr]
         start = time.perf_counter()
-        batch = next(iterator)
+        # One-sample policy inference only loses to thread wake-ups; threads help the updates.
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            batch = next(iterator)
+        finally:
+            torch.set_num_threads(threads)
         collect_s = time.perf_counter() - start
         episodes = batch.reshape(cfg.num_envs, MAX_EPISODE_STEPS) if cfg.num_envs > 1 else batch[None]
         for episode in episodes:
