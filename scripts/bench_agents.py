@@ -80,7 +80,7 @@ def main() -> None:
     # Bare env loop: the same number of plain env steps, fixed action, resets every 40 steps.
     env = gymnasium.make(args.env_id)
     env.reset(seed=0)
-    action = np.zeros(env.action_space.shape)
+    action = np.zeros_like(env.action_space.sample())
     start = time.perf_counter()
     for t in range(progress.env_steps):
         if t and t % 40 == 0:
