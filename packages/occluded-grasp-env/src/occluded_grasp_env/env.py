@@ -167,7 +167,6 @@ class OccludedGraspEnv(GoalEnv):
         width: int = 480,
         height: int = 480,
     ) -> None:
-        self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         if occlusion not in (*OCCLUSION_TYPES, "mixed"):
             raise ValueError(f"occlusion={occlusion!r}; allowed: {[*OCCLUSION_TYPES, 'mixed']}")
         if controller not in CONTROLLERS:
