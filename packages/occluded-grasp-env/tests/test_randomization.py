@@ -38,11 +38,10 @@ def test_size_change_recompiles_with_the_new_box() -> None:
     assert env.model is not model
     np.testing.assert_allclose(env.model.geom("object_collision").size, [0.075, 0.1, 0.03])
     np.testing.assert_allclose(info["object_size"], [0.15, 0.2, 0.06])
-    env.reset(seed=1)
-    assert env.model is env.model  # same size again: no recompile
     same = env.model
+    env.reset(seed=1)
     env.reset(seed=2)
-    assert env.model is same
+    assert env.model is same  # same size again: no recompile
 
 
 def test_ranges_are_sampled_within_bounds() -> None:

@@ -35,7 +35,7 @@ class FixedPolicy:
         return np.full(6, self.action)
 
     def q_value(self, observation: Mapping[str, Any], action: Any) -> float:
-        return self.value + float(np.mean(action)) * 0.0
+        return self.value
 
 
 def _pair(ground_q: float = -5.0, side_q: float = -1.0) -> dict[str, Policy]:
