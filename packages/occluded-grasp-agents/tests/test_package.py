@@ -17,3 +17,12 @@ def test_installed_as_a_wheel_with_its_type_marker() -> None:
     assert (resources.files("occluded_grasp_agents") / "py.typed").is_file()
     for name in ("multigrasp", "physics"):
         assert (resources.files("occluded_grasp_agents") / "adr_configs" / f"{name}.json").is_file()
+
+
+def test_importing_the_package_registers_the_env_ids() -> None:
+    import subprocess
+    import sys
+
+    code = "import occluded_grasp_agents, gymnasium; print(gymnasium.make('OccludedGrasp-Side-v0').spec.id)"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "OccludedGrasp-Side-v0"

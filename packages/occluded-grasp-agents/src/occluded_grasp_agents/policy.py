@@ -12,6 +12,7 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+import occluded_grasp_env  # noqa: F401  (registers the ids a loaded policy names)
 from occluded_grasp_agents.checkpoint import CRITIC_FILE, load_state_checked, read_policy_checkpoint
 from occluded_grasp_agents.models import OBSERVATION_KEYS, make_actor, make_critic
 
