@@ -58,3 +58,15 @@ def test_future_goals_come_from_the_same_episode_at_or_after_the_step() -> None:
         else:
             assert torch.equal(goal, storage["desired_goal"][i])  # 40 % keep the rollout goal
             assert torch.equal(batch["next", "reward"][row], storage["next", "reward"][i])
+
+
+def test_sampling_keeps_working_after_the_storage_wraps() -> None:
+    torch.manual_seed(0)
+    env = make_torchrl_env("OccludedGrasp-Ground-v0", {})
+    rb = make_replay_buffer(100, 32, 0.6, RewardWeights())  # 2.5 episodes of capacity
+    for i in range(4):
+        env.set_seed(i)
+        rb.extend(env.rollout(40, RandomPolicy(env.action_spec)).select(*KEEP_KEYS))
+        batch = rb.sample()
+        assert batch.shape == (32,)
+    assert len(rb) == 100

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import torch
 from tensordict import TensorDictBase
@@ -30,6 +31,22 @@ def make_reward_fn(weights: RewardWeights) -> Callable[[TensorDictBase], torch.T
     return reward_fn
 
 
+class _WrapSafeHERReplayBuffer(HERReplayBuffer):
+    """``HERReplayBuffer`` that keeps working once its storage is full.
+
+    TorchRL 0.15 caches episode boundaries under a key that holds the storage's write cursor;
+    after the storage wraps, that cursor is a tensor and comparing keys raises "Boolean value of
+    Tensor with more than one value is ambiguous". The key only needs to change when the cursor
+    does, so we use the cursor's values.
+    """
+
+    def _storage_cache_key(self, storage: Any) -> tuple[Any, ...]:
+        length, cursor, full = super()._storage_cache_key(storage)
+        if isinstance(cursor, torch.Tensor):
+            cursor = tuple(cursor.reshape(-1).tolist())
+        return (length, cursor, full)
+
+
 def make_replay_buffer(
     capacity: int, batch_size: int, her_ratio: float, weights: RewardWeights
 ) -> HERReplayBuffer:
@@ -38,7 +55,7 @@ def make_replay_buffer(
     ``achieved_goal_key=("next", "achieved_goal")``: the reward of a transition depends on the
     state it leads to, and TorchRL's default would draw the goal one step early.
     """
-    return HERReplayBuffer(
+    return _WrapSafeHERReplayBuffer(
         make_reward_fn(weights),
         her_ratio=her_ratio,
         strategy="future",

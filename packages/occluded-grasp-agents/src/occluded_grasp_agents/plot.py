@@ -9,6 +9,7 @@ import numpy as np
 
 PANELS = (
     ("eval/success_rate", "eval success"),
+    ("eval/mean_final_reward", "eval mean final reward"),
     ("train/train_final_reward", "final reward (training episodes)"),
     ("adr", "ADR boundaries"),
 )
@@ -62,10 +63,15 @@ def plot_runs(runs: list[Path], out: Path) -> None:
             axes[0, col].set_title(title)
             axes[0, col].set_xlabel("env steps")
             axes[1, col].set_xlabel("wall-clock minutes")
+            if name == "eval/success_rate":
+                for row in (0, 1):
+                    axes[row, col].set_ylim(-0.03, 1.03)
     for ax in axes.flat:
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize="small")
+        else:
+            ax.text(0.5, 0.5, "not logged in these runs", ha="center", va="center", transform=ax.transAxes)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp.png")
