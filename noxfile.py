@@ -12,6 +12,7 @@ import os
 from pathlib import Path
 
 import nox
+from nox.command import CommandFailed
 
 ROOT = Path(__file__).parent
 CONSTRAINTS = str(ROOT / "constraints.txt")
@@ -68,20 +69,22 @@ def tests(session: nox.Session) -> None:
     args = session.posargs or [str(p / "tests") for p in PACKAGES]
     # Run from a scratch folder so the sources in packages/*/src can never shadow the wheels.
     with session.chdir(session.create_tmp()):
-        code = session.run(
-            "python",
-            "-m",
-            "pytest",
-            "-c",
-            str(ROOT / "pyproject.toml"),
-            "--rootdir",
-            str(ROOT),
-            *args,
-            env=ENV,
-            success_codes=[0, 5],
-        )
-    if code is not True and code == 5:  # pragma: no cover - depends on the collection
-        session.error("pytest collected no tests: the test paths or markers are wrong")
+        try:
+            session.run(
+                "python",
+                "-m",
+                "pytest",
+                "-c",
+                str(ROOT / "pyproject.toml"),
+                "--rootdir",
+                str(ROOT),
+                *args,
+                env=ENV,
+            )
+        except CommandFailed as err:
+            if err.return_code == 5:  # pytest's "no tests ran" is a broken test run, not a pass
+                session.error("pytest collected no tests: the test paths or markers are wrong")
+            raise
 
 
 @nox.session(python="3.11")
