@@ -141,7 +141,7 @@ def test_missing_geometry_names_the_fix() -> None:
         env.compute_reward(np.zeros(6), np.zeros(6), {})
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(st.floats(0.0, 4.0, exclude_max=True), st.sampled_from(["ground", "side"]))
 def test_every_goal_is_a_unit_quaternion_at_grip_depth(u: float, occlusion: str) -> None:
     half = np.array([0.075, 0.1, 0.025]) if occlusion == "ground" else np.array([0.03, 0.1, 0.03])

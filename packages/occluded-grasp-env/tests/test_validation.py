@@ -99,7 +99,17 @@ def test_physics_blow_up_truncates_and_reset_recovers() -> None:
     assert not truncated and not info["physics_error"]
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def test_observations_stay_inside_the_space_after_rounding() -> None:
+    """A case the fuzzer found: a quaternion product rounded to 1 + 1e-16 left the Box."""
+    env = make("OccludedGrasp-Side-v0", wall_gap=0.0, randomization={"table_friction": 0.4375})
+    env.reset(seed=0)
+    for _ in range(3):
+        obs, *_ = env.step(np.array([0, 0, 0, 0, 0, 1.0]))
+        assert env.observation_space.contains(obs)
+        assert np.all(np.abs(obs["achieved_goal"][3:]) <= 1.0)
+
+
+@settings(max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(
     actions=st.lists(
         st.lists(st.floats(-3.0, 3.0, allow_nan=False), min_size=6, max_size=6), min_size=1, max_size=4

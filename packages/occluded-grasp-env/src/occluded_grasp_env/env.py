@@ -475,12 +475,14 @@ class OccludedGraspEnv(GoalEnv):
 
     def _observe(self) -> dict[str, FloatArray]:
         _, data, ids = self._md()
-        hand_pos, hand_quat = data.xpos[ids.hand_body].copy(), data.xquat[ids.hand_body].copy()
+        hand_pos, hand_quat = data.xpos[ids.hand_body].copy(), _unit(data.xquat[ids.hand_body])
         obj = self._object_pose()
         rel_pos, rel_quat = relative_pose(obj[:3], obj[3:], hand_pos, hand_quat)
-        achieved = np.concatenate((rel_pos, rel_quat))
+        achieved = np.concatenate((rel_pos, _unit(rel_quat)))
         seen_pos, seen_quat = self._noisy_object(obj)
+        seen_quat = _unit(seen_quat)
         seen_rel_pos, seen_rel_quat = relative_pose(seen_pos, seen_quat, hand_pos, hand_quat)
+        seen_rel_quat = _unit(seen_rel_quat)
         if self.controller.mapping == "osc6d":
             vector = np.concatenate((hand_pos, hand_quat, seen_pos, seen_quat, seen_rel_pos, seen_rel_quat))
         else:
@@ -610,6 +612,12 @@ def _observation_space(controller: str) -> spaces.Dict:
     return spaces.Dict(
         {"observation": box(obs_low), "achieved_goal": box(pose_low), "desired_goal": box(pose_low)}
     )
+
+
+def _unit(quat: FloatArray) -> FloatArray:
+    """Renormalised quaternion, its parts clipped to ±1 (products can round to 1 + 1e-16)."""
+    unit: FloatArray = np.clip(quat / np.linalg.norm(quat), -1.0, 1.0)
+    return unit
 
 
 def _rotate(quat: FloatArray, vec: FloatArray) -> FloatArray:
