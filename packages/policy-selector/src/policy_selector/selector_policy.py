@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -71,7 +72,7 @@ class SelectorPolicy:
     @classmethod
     def from_pretrained(cls, selector: str) -> SelectorPolicy:
         """Over the pretrained ``ground`` and ``side`` policies of occluded-grasp-agents."""
-        from occluded_grasp_agents import load_policy, pretrained_names
+        from occluded_grasp_agents import pretrained_names
 
         missing = [n for n in ("ground", "side") if n not in pretrained_names()]
         if missing:
@@ -79,7 +80,14 @@ class SelectorPolicy:
                 f"pretrained policies {missing} are not shipped with this occluded-grasp-agents; "
                 f"available: {pretrained_names()}"
             )
-        return cls({n: load_policy(n) for n in ("ground", "side")}, make_selector(selector))
+        return cls.from_checkpoints(selector, {"ground": "ground", "side": "side"})
+
+    @classmethod
+    def from_checkpoints(cls, selector: str, sources: Mapping[str, str | Path]) -> SelectorPolicy:
+        """Over ``load_policy(source)`` for each name (a checkpoint folder or a pretrained name)."""
+        from occluded_grasp_agents import load_policy
+
+        return cls({name: load_policy(source) for name, source in sources.items()}, make_selector(selector))
 
 
 def make_selector(name: str) -> Selector:
