@@ -89,10 +89,16 @@ def run_scenario(
     video: Path | None = None,
     camera: str = "sideview",
     size: int = 352,
+    video_episodes: int | None = None,
+    frames: list[np.ndarray] | None = None,
     seed_base: int = EVAL_SEED_BASE,
     env_kwargs: Mapping[str, Any] | None = None,
 ) -> list[SelectorEpisode]:
-    """``episodes`` deterministic episodes (seeds ``seed_base + i``) of one scenario."""
+    """``episodes`` deterministic episodes (seeds ``seed_base + i``) of one scenario.
+
+    With ``video``, the first ``video_episodes`` episodes (all by default) are rendered, captioned
+    with the chosen policy, and written there; ``frames``, if given, receives the same frames.
+    """
     if scenario not in SCENARIOS:
         raise ValueError(f"scenario={scenario!r}; allowed: {list(SCENARIOS)}")
     if episodes < 1:
@@ -103,21 +109,25 @@ def run_scenario(
     if video is not None:
         kwargs.update(render_mode="rgb_array", camera=camera, width=size, height=size)
     env = gymnasium.make(SCENARIOS[scenario], **kwargs)
-    frames: list[np.ndarray] = []
+    recorded: list[np.ndarray] = [] if frames is None else frames
+    to_record = episodes if video_episodes is None else video_episodes
     results: list[SelectorEpisode] = []
     try:
         for i in range(episodes):
             obs, info = env.reset(seed=seed_base + i)
             policy.reset(info)
             occlusion = OCCLUSION_TYPES[int(info["occlusion_type"])]
-            done, reward = False, 0.0
+            record = video is not None and i < to_record
+            done, reward, step = False, 0.0, 0
             while not done:
-                action = policy.act(obs)
+                action = policy.act(obs)  # the first call makes the selector's decision
+                label = f"{scenario} #{i}: {policy.chosen}"
+                if record and step == 0:
+                    recorded.append(caption(np.asarray(env.render()), label))
                 obs, reward_value, terminated, truncated, info = env.step(action)
-                reward = float(reward_value)
-                done = terminated or truncated
-                if video is not None:
-                    frames.append(caption(np.asarray(env.render()), f"{scenario} #{i}: {policy.chosen}"))
+                reward, done, step = float(reward_value), terminated or truncated, step + 1
+                if record:
+                    recorded.append(caption(np.asarray(env.render()), label))
             results.append(
                 SelectorEpisode(
                     seed=seed_base + i,
@@ -132,8 +142,8 @@ def run_scenario(
             )
     finally:
         env.close()
-    if video is not None:
-        write_video(Path(video), frames)
+    if video is not None and recorded:
+        write_video(Path(video), recorded)
     return results
 
 
