@@ -1,0 +1,137 @@
+"""Evaluate a finished training run and ship its policy as a named pretrained policy.
+
+    python scripts/ship_policy.py RUN_DIR --name ground [--episodes 100] [--also OccludedGrasp-None-v0]
+
+It runs the evaluations the results page reports, each with grasp-and-lift after the policy
+phase (the trained env with fast physics, the same under ``physics="reference"``, and any
+``--also`` envs), then writes, each atomically:
+
+* ``packages/occluded-grasp-agents/src/occluded_grasp_agents/pretrained/NAME/``: the weights and
+  the manifest, extended with the evaluation, the training summary and the machine;
+* ``docs/results/NAME/``: the run's config, its scalar CSV logs, its curves and the evaluation JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+PRETRAINED = ROOT / "packages/occluded-grasp-agents/src/occluded_grasp_agents/pretrained"
+DOCS = ROOT / "docs/results"
+SHIPPED_SCALARS = (
+    "eval/success_rate",
+    "eval/mean_final_reward",
+    "time/wall_seconds",
+    "train/train_final_reward",
+    "train/alpha",
+)
+
+
+def machine() -> dict[str, Any]:
+    model = "unknown"
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    return {"cpu": model, "cores": os.cpu_count(), "python": platform.python_version(), "gpu": None}
+
+
+def training_summary(run: Path, threshold: float = 0.9) -> dict[str, Any]:
+    """Env steps and wall time of the first evaluation at or above ``threshold``, from history.json."""
+    history = json.loads((run / "history.json").read_text())
+    first = next((row for row in history if row["success_rate"] >= threshold), None)
+    last = history[-1]
+    return {
+        "evaluations": len(history),
+        "eval_episodes": last["episodes"],
+        "first_at_or_above": threshold,
+        "first_env_steps": first["env_steps"] if first else None,
+        "first_wall_minutes": round(first["wall_seconds"] / 60, 1) if first else None,
+        "final_env_steps": last["env_steps"],
+        "final_wall_minutes": round(last["wall_seconds"] / 60, 1),
+        "final_success_rate": last["success_rate"],
+    }
+
+
+def evaluate(policy: Any, episodes: int, also: list[str]) -> dict[str, Any]:
+    from occluded_grasp_agents.evaluate import run_episodes, summarize
+
+    # The policy-phase success is decided before the lift starts, so one run gives both numbers.
+    cases: list[tuple[str, str, dict[str, Any]]] = [
+        ("fast", policy.env_id, {}),
+        ("reference", policy.env_id, {"physics": "reference"}),
+    ]
+    cases += [(env_id, env_id, {}) for env_id in also]
+    out = {}
+    for name, env_id, extra in cases:
+        start = time.perf_counter()
+        kwargs = {**policy.env_kwargs, **extra}
+        summary = summarize(run_episodes(policy.act, env_id, kwargs, episodes, lift=True))
+        out[name] = {"env_id": env_id, "env_kwargs": kwargs, **summary.to_json()}
+        lift_text = f", lift {summary.lift_rate:.0%}" if summary.lift_rate is not None else ""
+        seconds = time.perf_counter() - start
+        print(f"{name:15s} {env_id}: success {summary.success_rate:.0%}{lift_text} ({seconds:.0f} s)")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("run", type=Path, help="a finished run folder (occluded-grasp-train --out)")
+    parser.add_argument("--name", required=True, help="pretrained policy name, e.g. ground")
+    parser.add_argument("--episodes", type=int, default=100, help="episodes per evaluation")
+    parser.add_argument("--also", nargs="*", default=[], help="more env ids to evaluate on (with lift)")
+    parser.add_argument("--command", default="", help="the training command, recorded in the manifest")
+    args = parser.parse_args(argv)
+    if not args.name.isidentifier():
+        parser.error(f"--name {args.name!r}: must be a plain identifier")
+    if not (args.run / "policy" / "manifest.json").is_file():
+        parser.error(f"{args.run}: no policy/manifest.json (not a finished run folder)")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from occluded_grasp_agents.io import write_folder_atomically, write_json
+    from occluded_grasp_agents.plot import plot_runs
+    from occluded_grasp_agents.policy import load_policy
+
+    policy = load_policy(args.run / "policy")
+    evaluation = evaluate(policy, args.episodes, args.also)
+    extra = {
+        "evaluation": evaluation,
+        "training": {**training_summary(args.run), "command": args.command},
+        "machine": machine(),
+    }
+
+    def fill_policy(tmp: Path) -> None:
+        for name in ("actor.safetensors", "critic.safetensors"):
+            shutil.copy2(args.run / "policy" / name, tmp / name)
+        manifest = json.loads((args.run / "policy" / "manifest.json").read_text())
+        write_json(tmp / "manifest.json", {**manifest, **extra})
+
+    def fill_docs(tmp: Path) -> None:
+        shutil.copy2(args.run / "config.json", tmp / "config.json")
+        for scalar in SHIPPED_SCALARS:
+            source = args.run / "logs" / "csv" / "scalars" / f"{scalar}.csv"
+            if source.is_file():
+                shutil.copy2(source, tmp / (scalar.replace("/", "_") + ".csv"))
+        plot_runs([args.run], tmp / "curves.png")
+        write_json(tmp / "evaluation.json", extra)
+
+    write_folder_atomically(PRETRAINED / args.name, fill_policy)
+    write_folder_atomically(DOCS / args.name, fill_docs)
+    load_policy(PRETRAINED / args.name)  # the shipped folder must load (hashes, shapes)
+    print(f"shipped {PRETRAINED / args.name} and {DOCS / args.name}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
