@@ -13,6 +13,7 @@ from agent_helpers import train
 from safetensors.torch import load_file
 
 from occluded_grasp_agents import load_policy
+from occluded_grasp_agents.trainer import is_better
 
 
 @pytest.fixture(scope="module")
@@ -27,15 +28,34 @@ def run_dirs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 def test_run_folder_layout(run_dirs: dict[str, Path]) -> None:
     run = run_dirs["full"]
-    assert {p.name for p in (run / "policy").iterdir()} == {
-        "actor.safetensors",
-        "critic.safetensors",
-        "manifest.json",
-    }
+    for folder in ("policy", "best_policy"):
+        assert {p.name for p in (run / folder).iterdir()} == {
+            "actor.safetensors",
+            "critic.safetensors",
+            "manifest.json",
+        }
     assert (run / "state" / "trainer.json").is_file()
     assert (run / "logs" / "csv" / "scalars" / "eval" / "success_rate.csv").is_file()
     assert list((run / "logs" / "tensorboard").glob("events.out.tfevents.*"))
     assert not list(run.glob(".*.tmp")), "no temporary folders left behind"
+
+
+def test_best_policy_keeps_the_best_evaluation(run_dirs: dict[str, Path]) -> None:
+    history = json.loads((run_dirs["full"] / "history.json").read_text())
+    assert [row["env_steps"] for row in history] == [120, 240]
+    best = max(history, key=lambda row: (row["success_rate"], row["mean_final_reward"]))
+    manifest = load_policy(run_dirs["full"] / "best_policy").manifest
+    assert manifest["last_eval"] == best
+    assert manifest["env_steps"] == best["env_steps"]
+
+
+def test_is_better_ranks_success_before_reward() -> None:
+    low = {"success_rate": 0.5, "mean_final_reward": -1.0}
+    high = {"success_rate": 0.6, "mean_final_reward": -9.0}
+    assert is_better(low, None)
+    assert is_better(high, low) and not is_better(low, high)
+    assert is_better({**low, "mean_final_reward": -0.5}, low)
+    assert not is_better(low, low)  # a tie keeps the earlier policy
 
 
 def test_resume_reproduces_an_uninterrupted_run_bit_for_bit(run_dirs: dict[str, Path]) -> None:

@@ -49,6 +49,9 @@ warnings.filterwarnings("ignore", message=".*WeightUpdaterBase.*", category=Depr
 
 STATE_DIR = "state"
 POLICY_DIR = "policy"
+#: The policy of the best evaluation so far (success rate, then mean final reward), like
+#: Stable-Baselines3's ``EvalCallback`` best model: SAC's evaluations dip between good ones.
+BEST_POLICY_DIR = "best_policy"
 LOG_DIR = "logs"
 #: What the buffer keeps of each transition (the env's other info entries are only logged).
 KEEP_KEYS = (
@@ -82,6 +85,7 @@ class Progress:
     wall_seconds: float = 0.0
     last_eval: dict[str, Any] | None = None
     trial: dict[str, Any] | None = None  #: running ADR trial: boundary, episodes left, successes
+    best_eval: dict[str, Any] | None = None  #: the evaluation kept in ``best_policy/``
     history: list[dict[str, Any]] = field(default_factory=list)  #: one row per evaluation
 
 
@@ -313,6 +317,9 @@ class Trainer:
             "eval_seconds": round(time.perf_counter() - start, 2),
         }
         p.history.append(dict(p.last_eval))
+        if is_better(p.last_eval, p.best_eval):
+            p.best_eval = dict(p.last_eval)
+            self._save_policy(self.out / BEST_POLICY_DIR, p.best_eval)
         while p.next_eval <= p.env_steps:
             p.next_eval += cfg.eval_interval or cfg.total_steps
 
@@ -376,19 +383,23 @@ class Trainer:
 
     def save(self) -> None:
         """Policy checkpoint and full training state, each written atomically."""
+        self._save_policy(self.out / POLICY_DIR, self.progress.last_eval)
+        write_folder_atomically(self.out / STATE_DIR, self._write_state)
+
+    def _save_policy(self, folder: Path, evaluation: dict[str, Any] | None) -> None:
+        """A loadable policy checkpoint of the current networks, and the evaluation history."""
         p, cfg = self.progress, self.config
         save_policy_checkpoint(
-            self.out / POLICY_DIR,
+            folder,
             actor=self.actor,
             critic_params=self.critic_params(),
             spec=self.spec,
             env_id=cfg.env_id,
             env_kwargs=cfg.env_kwargs,
             env_steps=p.env_steps,
-            last_eval=p.last_eval,
+            last_eval=evaluation,
             extra={"train_config": cfg.to_json()},
         )
-        write_folder_atomically(self.out / STATE_DIR, self._write_state)
         write_json(self.out / "history.json", p.history)
 
     def _write_state(self, folder: Path) -> None:
@@ -451,6 +462,14 @@ def _truncate_csv_logs(folder: Path, last_step: int) -> None:
         tmp = path.with_suffix(".csv.tmp")
         tmp.write_text("".join(f"{row}\n" for row in rows))
         tmp.replace(path)
+
+
+def is_better(evaluation: Mapping[str, Any], best: Mapping[str, Any] | None) -> bool:
+    """Higher success rate wins; equal rates go to the higher mean final reward."""
+    if best is None:
+        return True
+    new = (evaluation["success_rate"], evaluation["mean_final_reward"])
+    return new > (best["success_rate"], best["mean_final_reward"])
 
 
 def describe(progress: Progress) -> str:
