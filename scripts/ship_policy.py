@@ -1,6 +1,7 @@
 """Evaluate a finished training run and ship its policy as a named pretrained policy.
 
-    python scripts/ship_policy.py RUN_DIR --name ground [--episodes 100] [--also OccludedGrasp-None-v0]
+    python scripts/ship_policy.py RUN_DIR --name ground [--checkpoint best_policy] [--episodes 100]
+        [--also OccludedGrasp-None-v0] [--command "occluded-grasp-train ..."]
 
 It runs the evaluations the results page reports, each with grasp-and-lift after the policy
 phase (the trained env with fast physics, the same under ``physics="reference"``, and any
@@ -90,31 +91,43 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("run", type=Path, help="a finished run folder (occluded-grasp-train --out)")
     parser.add_argument("--name", required=True, help="pretrained policy name, e.g. ground")
+    parser.add_argument(
+        "--checkpoint",
+        default="best_policy",
+        choices=("best_policy", "policy"),
+        help="the run's best evaluated policy or its latest one",
+    )
     parser.add_argument("--episodes", type=int, default=100, help="episodes per evaluation")
     parser.add_argument("--also", nargs="*", default=[], help="more env ids to evaluate on (with lift)")
     parser.add_argument("--command", default="", help="the training command, recorded in the manifest")
     args = parser.parse_args(argv)
     if not args.name.isidentifier():
         parser.error(f"--name {args.name!r}: must be a plain identifier")
-    if not (args.run / "policy" / "manifest.json").is_file():
-        parser.error(f"{args.run}: no policy/manifest.json (not a finished run folder)")
+    source = args.run / args.checkpoint
+    if not (source / "manifest.json").is_file():
+        parser.error(f"{args.run}: no {args.checkpoint}/manifest.json (not a training run folder)")
     os.environ.setdefault("MUJOCO_GL", "egl")
     from occluded_grasp_agents.io import write_folder_atomically, write_json
     from occluded_grasp_agents.plot import plot_runs
     from occluded_grasp_agents.policy import load_policy
 
-    policy = load_policy(args.run / "policy")
+    policy = load_policy(source)
     evaluation = evaluate(policy, args.episodes, args.also)
     extra = {
         "evaluation": evaluation,
-        "training": {**training_summary(args.run), "command": args.command},
+        "training": {
+            **training_summary(args.run),
+            "checkpoint": args.checkpoint,
+            "checkpoint_env_steps": policy.manifest["env_steps"],
+            "command": args.command,
+        },
         "machine": machine(),
     }
 
     def fill_policy(tmp: Path) -> None:
         for name in ("actor.safetensors", "critic.safetensors"):
-            shutil.copy2(args.run / "policy" / name, tmp / name)
-        manifest = json.loads((args.run / "policy" / "manifest.json").read_text())
+            shutil.copy2(source / name, tmp / name)
+        manifest = json.loads((source / "manifest.json").read_text())
         write_json(tmp / "manifest.json", {**manifest, **extra})
 
     def fill_docs(tmp: Path) -> None:
