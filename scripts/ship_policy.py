@@ -77,8 +77,16 @@ def evaluate(policy: Any, episodes: int, also: list[str]) -> dict[str, Any]:
     for name, env_id, extra in cases:
         start = time.perf_counter()
         kwargs = {**policy.env_kwargs, **extra}
-        summary = summarize(run_episodes(policy.act, env_id, kwargs, episodes, lift=True))
-        out[name] = {"env_id": env_id, "env_kwargs": kwargs, **summary.to_json()}
+        results = run_episodes(policy.act, env_id, kwargs, episodes, lift=True)
+        summary = summarize(results)
+        out[name] = {
+            "env_id": env_id,
+            "env_kwargs": kwargs,
+            **summary.to_json(),
+            "first_seed": results[0].seed,
+            "failed_seeds": [r.seed for r in results if not r.success],
+            "lift_failed_seeds": [r.seed for r in results if not r.lift_success],
+        }
         lift_text = f", lift {summary.lift_rate:.0%}" if summary.lift_rate is not None else ""
         seconds = time.perf_counter() - start
         print(f"{name:15s} {env_id}: success {summary.success_rate:.0%}{lift_text} ({seconds:.0f} s)")
