@@ -1,0 +1,53 @@
+"""Redraw the results page's comparison plot from the CSVs kept under docs/results/.
+
+    python scripts/plot_results.py --out docs/results/ablation.png docs/results/side docs/results/ground ...
+
+Each folder holds flattened scalar CSVs (``eval_success_rate.csv`` for ``eval/success_rate``, as
+``scripts/ship_policy.py`` writes them); they are laid back out as a run folder's
+``logs/csv/scalars`` tree in a temporary folder, so the plot is the one ``occluded-grasp-plot``
+draws for live runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+GROUPS = ("eval", "train", "time", "adr")
+
+
+def as_run_folder(results: Path, root: Path) -> Path:
+    run = root / results.name
+    scalars = run / "logs" / "csv" / "scalars"
+    for csv in sorted(results.glob("*.csv")):
+        group, _, name = csv.name.partition("_")
+        if group not in GROUPS or not name:
+            raise ValueError(f"{csv}: expected <group>_<name>.csv with group in {GROUPS}")
+        (scalars / group).mkdir(parents=True, exist_ok=True)
+        shutil.copy2(csv, scalars / group / name)
+    if not scalars.is_dir():
+        raise FileNotFoundError(f"{results}: no <group>_<name>.csv files")
+    return run
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("folders", nargs="+", type=Path, help="docs/results/<run> folders")
+    parser.add_argument("--out", type=Path, required=True, help="PNG to write")
+    args = parser.parse_args(argv)
+    from occluded_grasp_agents.plot import plot_runs
+
+    with tempfile.TemporaryDirectory() as tmp:
+        runs = [as_run_folder(folder, Path(tmp)) for folder in args.folders]
+        plot_runs(runs, args.out)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
