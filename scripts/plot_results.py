@@ -1,6 +1,7 @@
 """Redraw the results page's comparison plot from the CSVs kept under docs/results/.
 
-    python scripts/plot_results.py --out docs/results/ablation.png docs/results/side docs/results/ground ...
+    python scripts/plot_results.py --out docs/results/ablation.png docs/results/side docs/results/ground ... \
+        [--labels "Side, 3 updates/step" "Ground, 3 updates/step" ...]
 
 Each folder holds flattened scalar CSVs (``eval_success_rate.csv`` for ``eval/success_rate``, as
 ``scripts/ship_policy.py`` writes them); they are laid back out as a run folder's
@@ -19,8 +20,8 @@ from pathlib import Path
 GROUPS = ("eval", "train", "time", "adr")
 
 
-def as_run_folder(results: Path, root: Path) -> Path:
-    run = root / results.name
+def as_run_folder(results: Path, root: Path, label: str) -> Path:
+    run = root / label
     scalars = run / "logs" / "csv" / "scalars"
     for csv in sorted(results.glob("*.csv")):
         group, _, name = csv.name.partition("_")
@@ -39,11 +40,20 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("folders", nargs="+", type=Path, help="docs/results/<run> folders")
     parser.add_argument("--out", type=Path, required=True, help="PNG to write")
+    parser.add_argument("--labels", nargs="+", help="legend labels, one per folder (default: folder names)")
     args = parser.parse_args(argv)
+    labels = args.labels or [folder.name for folder in args.folders]
+    if len(labels) != len(args.folders) or len(set(labels)) != len(labels):
+        parser.error(f"--labels: need {len(args.folders)} distinct labels, got {labels}")
+    if any("/" in label for label in labels):
+        parser.error(f"--labels {labels}: a label cannot contain '/'")
     from occluded_grasp_agents.plot import plot_runs
 
     with tempfile.TemporaryDirectory() as tmp:
-        runs = [as_run_folder(folder, Path(tmp)) for folder in args.folders]
+        runs = [
+            as_run_folder(folder, Path(tmp), label)
+            for folder, label in zip(args.folders, labels, strict=True)
+        ]
         plot_runs(runs, args.out)
     print(f"wrote {args.out}")
     return 0
