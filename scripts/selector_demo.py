@@ -19,7 +19,6 @@ episode of each scenario under the size selector, and writes, each file atomical
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -58,6 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.size % 16 or not 64 <= args.size <= 1280:
         parser.error(f"--size {args.size}: must be a multiple of 16 within [64, 1280]")
     os.environ.setdefault("MUJOCO_GL", "egl")
+    from occluded_grasp_agents.io import write_json
     from policy_selector import SelectorPolicy
     from policy_selector.evaluate import format_table, run_scenario, summarize_scenario
 
@@ -97,19 +97,14 @@ def main(argv: list[str] | None = None) -> int:
         }
 
     montage = args.out / "montage.png"
-    _write_atomically(montage, lambda p: iio.imwrite(p, np.concatenate(stills, axis=0), extension=".png"))
+    tmp = montage.with_name(f".{montage.name}.tmp.png")  # written beside, then renamed
+    iio.imwrite(tmp, np.concatenate(stills, axis=0), extension=".png")
+    os.replace(tmp, montage)
     results_path = args.out / "results.json"
-    _write_atomically(results_path, lambda p: Path(p).write_text(json.dumps(payload, indent=2)))
+    write_json(results_path, payload)
     seconds = time.perf_counter() - start
     print(f"wrote {', '.join(f'{s}.mp4' for s in SCENARIOS)}, {montage} and {results_path} ({seconds:.0f} s)")
     return 0
-
-
-def _write_atomically(path: Path, write: Any) -> None:
-    """Write to a temporary sibling, then rename, so no half-written file is ever left."""
-    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
-    write(tmp)
-    os.replace(tmp, path)
 
 
 if __name__ == "__main__":

@@ -115,6 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     if not (source / "manifest.json").is_file():
         parser.error(f"{args.run}: no {args.checkpoint}/manifest.json (not a training run folder)")
     os.environ.setdefault("MUJOCO_GL", "egl")
+    from occluded_grasp_agents.checkpoint import ACTOR_FILE, CRITIC_FILE
     from occluded_grasp_agents.io import write_folder_atomically, write_json
     from occluded_grasp_agents.plot import plot_runs
     from occluded_grasp_agents.policy import load_policy
@@ -133,17 +134,16 @@ def main(argv: list[str] | None = None) -> int:
     }
 
     def fill_policy(tmp: Path) -> None:
-        for name in ("actor.safetensors", "critic.safetensors"):
+        for name in (ACTOR_FILE, CRITIC_FILE):
             shutil.copy2(source / name, tmp / name)
-        manifest = json.loads((source / "manifest.json").read_text())
-        write_json(tmp / "manifest.json", {**manifest, **extra})
+        write_json(tmp / "manifest.json", {**policy.manifest, **extra})
 
     def fill_docs(tmp: Path) -> None:
         shutil.copy2(args.run / "config.json", tmp / "config.json")
         for scalar in SHIPPED_SCALARS:
-            source = args.run / "logs" / "csv" / "scalars" / f"{scalar}.csv"
-            if source.is_file():
-                shutil.copy2(source, tmp / (scalar.replace("/", "_") + ".csv"))
+            csv = args.run / "logs" / "csv" / "scalars" / f"{scalar}.csv"
+            if csv.is_file():
+                shutil.copy2(csv, tmp / (scalar.replace("/", "_") + ".csv"))
         plot_runs([args.run], tmp / "curves.png")
         write_json(tmp / "evaluation.json", extra)
 
