@@ -95,6 +95,25 @@ def test_infeasible_goals_are_rejected_and_the_old_goal_kept() -> None:
     assert not np.array_equal(ctrl.goal_pos, held)
 
 
+def test_joint_limit_margin_sets_how_close_a_goal_may_come_to_a_limit() -> None:
+    import mujoco
+
+    for margin, accepted in ((0.1, False), (0.02, True)):
+        env = make(joint_noise=0.0, joint_limit_margin=margin)
+        env.reset(seed=0)
+        u = env.unwrapped
+        u.data.qpos[6] = u.ids.arm_joint_high[6] - 0.05
+        mujoco.mj_forward(u.model, u.data)
+        action = np.array([0.5, 0, 0, 0, 0, 0])
+        assert u.controller.set_action(u.model, u.data, u.ids, action, 0.03, 0.2) is accepted
+
+
+@pytest.mark.parametrize("margin", [-0.01, 0.6, float("nan")])
+def test_joint_limit_margin_out_of_range_is_refused(margin: float) -> None:
+    with pytest.raises(ValueError, match="joint_limit_margin"):
+        make(joint_limit_margin=margin)
+
+
 def test_xz_controller_has_3d_actions_and_9d_observations() -> None:
     env = make(controller="xz", joint_noise=0.0)
     obs, _ = env.reset(seed=0)

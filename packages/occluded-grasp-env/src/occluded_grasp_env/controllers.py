@@ -32,7 +32,8 @@ ACTION_DIMS: Final[dict[str, int]] = {"osc6d": 6, "xz": 3}
 #: Box the grip-site goal is clipped to during the policy phase (world frame, metres).
 POSITION_LOW: Final = np.array([0.4, -0.2, 0.0])
 POSITION_HIGH: Final = np.array([0.8, 0.2, 0.25])
-#: A goal whose joint solution comes closer than this to a joint limit is rejected.
+#: A goal whose joint solution comes closer than this to a joint limit is rejected (the
+#: original's value; its real-robot controller used 0.05).
 JOINT_LIMIT_MARGIN: Final = 0.1
 
 
@@ -103,11 +104,20 @@ class OperationalSpaceController:
         self._kp = np.repeat([gains.kp_position, gains.kp_orientation], 3)
         self._kd = np.repeat([gains.kd_position, gains.kd_orientation], 3)
 
-    def __init__(self, mapping: ControllerName, law: LawName, gains: Gains) -> None:
+    def __init__(
+        self,
+        mapping: ControllerName,
+        law: LawName,
+        gains: Gains,
+        joint_limit_margin: float = JOINT_LIMIT_MARGIN,
+    ) -> None:
         if mapping not in CONTROLLERS:
             raise ValueError(f"controller={mapping!r}; allowed: {list(CONTROLLERS)}")
         if law not in LAWS:
             raise ValueError(f"osc_law={law!r}; allowed: {list(LAWS)}")
+        if not (math.isfinite(joint_limit_margin) and 0.0 <= joint_limit_margin <= 0.5):
+            raise ValueError(f"joint_limit_margin={joint_limit_margin!r} must be in [0, 0.5] rad")
+        self.joint_limit_margin = float(joint_limit_margin)
         self.mapping = mapping
         self.law = law
         self.gains = gains
@@ -180,8 +190,8 @@ class OperationalSpaceController:
         step = np.concatenate((goal_pos - pos, orientation_error(goal_rot, rot)))
         q_next = data.qpos[ids.arm_qpos] + np.linalg.pinv(jac) @ step
         feasible = bool(
-            np.all(q_next > ids.arm_joint_low + JOINT_LIMIT_MARGIN)
-            and np.all(q_next < ids.arm_joint_high - JOINT_LIMIT_MARGIN)
+            np.all(q_next > ids.arm_joint_low + self.joint_limit_margin)
+            and np.all(q_next < ids.arm_joint_high - self.joint_limit_margin)
         )
         if feasible:
             self.goal_pos, self.goal_rot = goal_pos, goal_rot

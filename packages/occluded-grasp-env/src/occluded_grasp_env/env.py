@@ -20,6 +20,7 @@ with contextlib.redirect_stderr(io.StringIO()):
 
 from occluded_grasp_env.controllers import (
     CONTROLLERS,
+    JOINT_LIMIT_MARGIN,
     LAWS,
     Gains,
     OperationalSpaceController,
@@ -124,6 +125,8 @@ class OccludedGraspEnv(GoalEnv):
     * ``occlusion``: ``"ground"``, ``"side"``, ``"none"`` or ``"mixed"``.
     * ``controller``: ``"osc6d"`` (default) or ``"xz"``. ``osc_law``: ``"impedance"`` (default)
       or ``"operational"``. ``kp_position``, ``kp_orientation``, ``damping_ratio``: gains.
+      ``joint_limit_margin``: a goal whose one-step joint solution comes closer than this (rad) to a
+      joint limit is rejected and the previous goal kept (0.1, the original's).
     * ``physics``: ``"fast"`` (default) or ``"reference"`` (the original's settings).
       ``control_freq``: torque update rate in Hz (≥ 100; default from the preset).
     * ``goal_range``: ``"fixed"`` (default), ``"all"``, a face name or a ``(min, max)`` pair.
@@ -157,6 +160,7 @@ class OccludedGraspEnv(GoalEnv):
         kp_position: float = 300.0,
         kp_orientation: float = 30.0,
         damping_ratio: float = 1.0,
+        joint_limit_margin: float = JOINT_LIMIT_MARGIN,
         alpha1: float = 50.0,
         alpha2: float = 2.0,
         beta: float = 200.0,
@@ -203,6 +207,7 @@ class OccludedGraspEnv(GoalEnv):
             controller,  # type: ignore[arg-type]
             osc_law,  # type: ignore[arg-type]
             Gains(kp_position=kp_position, kp_orientation=kp_orientation, damping_ratio=damping_ratio),
+            joint_limit_margin,
         )
         self.randomizations = self._build_randomizations(goal_range, object_size, wall_gap, randomization)
         self.render_mode = render_mode
