@@ -100,3 +100,20 @@ def test_optimizer_state_round_trips_without_pickle() -> None:
     other.load_state_dict(restored)
     assert other.state_dict()["param_groups"][0]["lr"] == 0.1
     assert torch.equal(other.state_dict()["state"][0]["exp_avg"], optim.state_dict()["state"][0]["exp_avg"])
+
+
+def test_atomic_writes_leave_files_with_the_usual_mode(tmp_path: Path) -> None:
+    """The private temporary file and folder must not make the result unreadable to others."""
+    import os
+
+    from occluded_grasp_agents.io import write_folder_atomically, write_json
+
+    old = os.umask(0o022)
+    try:
+        write_json(tmp_path / "a.json", {"x": 1})
+        write_folder_atomically(tmp_path / "run", lambda folder: write_json(folder / "b.json", [1]))
+    finally:
+        os.umask(old)
+    assert (tmp_path / "a.json").stat().st_mode & 0o777 == 0o644
+    assert (tmp_path / "run").stat().st_mode & 0o777 == 0o755
+    assert json.loads((tmp_path / "run" / "b.json").read_text()) == [1]

@@ -16,13 +16,24 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_json(path: Path, value: Any) -> None:
-    """Write JSON to a temporary sibling, then rename: never a half-written file."""
+    """Write JSON to a temporary sibling, then rename: never a half-written file.
+
+    The temporary file is created private (0600); it gets the usual umask-based mode before the
+    rename, so the result reads like any file the user writes.
+    """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     with os.fdopen(fd, "w") as handle:
         json.dump(value, handle, indent=2, sort_keys=True)
         handle.write("\n")
+    os.chmod(tmp, 0o666 & ~_umask())
     os.replace(tmp, path)
 
 
@@ -68,6 +79,7 @@ def write_folder_atomically(dest: Path, fill: Callable[[Path], None]) -> None:
     tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".tmp"))
     try:
         fill(tmp)
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp made it private
         old = dest.with_name(f".{dest.name}.old")
         if old.exists():
             shutil.rmtree(old)
