@@ -1,0 +1,116 @@
+"""How far the arm can reach the fixed Ground grasp, by box tilt and joint-limit margin.
+
+The Ground goal holds the box's front face with the fingers across its thickness, so the hand
+must pitch towards the wall. On the arm's start branch (elbow up, wrist not flipped) that pitch
+runs into wrist joint 6's upper limit. This script places the box leaning on the far wall at a
+series of tilts, solves a joint-limit-clamped inverse kinematics for the goal grip pose from the
+start posture, and prints the closest reachable grip pose (distance, rotation, joint 6) for each
+margin the controller could use. Kinematics only: contacts are not simulated.
+
+    python scripts/ground_reachability.py [--tilts 30 35 40 45 50] [--margins 0.1 0.05 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import gymnasium
+import mujoco
+import numpy as np
+
+import occluded_grasp_env
+from occluded_grasp_env.env import INITIAL_JOINTS
+from occluded_grasp_env.goals import GRIP_SITE_OFFSET
+from occluded_grasp_env.rotations import FloatArray, quat_mul, quat_rotate
+
+IK_ITERATIONS = 800
+IK_DAMPING = 1e-3
+
+
+def leaning_box_pose(tilt: float, half: FloatArray, wall_x: float, floor_z: float) -> FloatArray:
+    """Box pose (pos, quat) tipped ``tilt`` rad about y, near edge up, far top edge on the wall."""
+    cx = wall_x - (half[0] * math.cos(tilt) + half[2] * math.sin(tilt))
+    cz = floor_z + half[0] * math.sin(tilt) + half[2] * math.cos(tilt)
+    return np.array([cx, 0.0, cz, math.cos(tilt / 2), 0.0, math.sin(tilt / 2), 0.0])
+
+
+def goal_grip_pose(box: FloatArray, goal: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """World grip-site position and rotation matrix of the goal hand pose on ``box``."""
+    hand_quat = quat_mul(box[3:], goal[3:])
+    hand_pos = box[:3] + quat_rotate(box[3:], goal[:3])
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, hand_quat)
+    site = hand_pos + GRIP_SITE_OFFSET * quat_rotate(hand_quat, (0.0, 0.0, 1.0))
+    return site, rot.reshape(3, 3)
+
+
+def clamped_ik(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    arm_qpos: np.ndarray,
+    arm_dofs: slice,
+    site_id: int,
+    target: tuple[FloatArray, FloatArray],
+    limits: tuple[FloatArray, FloatArray],
+) -> tuple[FloatArray, float, float]:
+    """Damped least squares from the start posture, joints clamped to ``limits`` each step.
+
+    Returns the joints and the remaining position (m) and rotation (rad) errors.
+    """
+    pos_goal, rot_goal = target
+    data.qpos[arm_qpos] = INITIAL_JOINTS
+    jac_pos, jac_rot = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    error = np.zeros(6)
+    for _ in range(IK_ITERATIONS):
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        rot = data.site_xmat[site_id].reshape(3, 3)
+        error[:3] = pos_goal - data.site_xpos[site_id]
+        error[3:] = 0.5 * sum(np.cross(rot[:, i], rot_goal[:, i]) for i in range(3))
+        mujoco.mj_jacSite(model, data, jac_pos, jac_rot, site_id)
+        jac = np.vstack((jac_pos, jac_rot))[:, arm_dofs]
+        step = jac.T @ np.linalg.solve(jac @ jac.T + IK_DAMPING * np.eye(6), error)
+        data.qpos[arm_qpos] = np.clip(data.qpos[arm_qpos] + 0.5 * step, *limits)
+    rot_err = math.asin(min(1.0, float(np.linalg.norm(error[3:]))))
+    return data.qpos[arm_qpos].copy(), float(np.linalg.norm(error[:3])), rot_err
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--tilts", type=float, nargs="+", default=[30, 35, 38, 40, 42, 45, 50, 60])
+    parser.add_argument("--margins", type=float, nargs="+", default=[0.1, 0.05, 0.0])
+    args = parser.parse_args()
+    if any(not 0.0 <= t < 90.0 for t in args.tilts):
+        parser.error(f"--tilts {args.tilts}: each must be in [0, 90) degrees")
+
+    env = gymnasium.make("OccludedGrasp-Ground-v0", joint_noise=0.0)
+    obs, info = env.reset(seed=0)
+    scene: occluded_grasp_env.OccludedGraspEnv = env.unwrapped  # type: ignore[assignment]
+    model, ids = scene.model, scene.ids
+    assert model is not None and ids is not None
+    data = mujoco.MjData(model)
+    half = 0.5 * np.asarray(info["object_size"])
+    wall_x = float(info["wall_x"])
+    floor_z = float(info["floor_z"])
+
+    print("margin  tilt   distance  rotation  joint6   success-tolerant (< 3 cm, < 10°)")
+    for margin in args.margins:
+        limits = (ids.arm_joint_low + margin, ids.arm_joint_high - margin)
+        for tilt in args.tilts:
+            box = leaning_box_pose(math.radians(tilt), half, wall_x, floor_z)
+            target = goal_grip_pose(box, obs["desired_goal"])
+            joints, dist, rot = clamped_ik(
+                model, data, ids.arm_qpos, ids.arm_dofs, ids.grip_site, target, limits
+            )
+            ok = dist < 0.03 and math.degrees(rot) < 10.0
+            print(
+                f"{margin:5.2f}  {tilt:4.0f}°  {100 * dist:6.2f} cm  {math.degrees(rot):6.1f}°"
+                f"  {joints[5]:6.3f}   {'yes' if ok else 'no'}"
+            )
+    print(f"joint 6 limit: {ids.arm_joint_high[5]:.4f} rad; start posture {INITIAL_JOINTS[5]:.2f}")
+    env.close()
+
+
+if __name__ == "__main__":
+    main()
