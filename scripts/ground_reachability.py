@@ -7,7 +7,12 @@ series of tilts, solves a joint-limit-clamped inverse kinematics for the goal gr
 start posture, and prints the closest reachable grip pose (distance, rotation, joint 6) for each
 margin the controller could use. Kinematics only: contacts are not simulated.
 
+``--settle TILT`` then checks that such a pose is a real, stable success: it puts the arm at the
+solution for that tilt (margin 0.1) and the box leaning on the wall, lets the box settle for a
+few env steps with zero actions, and reports the env's success and its grasp-and-lift.
+
     python scripts/ground_reachability.py [--tilts 30 35 40 45 50] [--margins 0.1 0.05 0]
+        [--settle 45]
 """
 
 from __future__ import annotations
@@ -80,11 +85,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--tilts", type=float, nargs="+", default=[30, 35, 38, 40, 42, 45, 50, 60])
     parser.add_argument("--margins", type=float, nargs="+", default=[0.1, 0.05, 0.0])
+    parser.add_argument("--settle", type=float, default=None, metavar="TILT")
     args = parser.parse_args()
-    if any(not 0.0 <= t < 90.0 for t in args.tilts):
-        parser.error(f"--tilts {args.tilts}: each must be in [0, 90) degrees")
+    for tilt in [*args.tilts, *([] if args.settle is None else [args.settle])]:
+        if not 0.0 <= tilt < 90.0:
+            parser.error(f"tilt {tilt}: must be in [0, 90) degrees")
+    if any(not 0.0 <= m <= 0.5 for m in args.margins):
+        parser.error(f"--margins {args.margins}: each must be in [0, 0.5] rad")
 
-    env = gymnasium.make("OccludedGrasp-Ground-v0", joint_noise=0.0)
+    env = gymnasium.make("OccludedGrasp-Ground-v0", joint_noise=0.0, lift_at_end=True)
     obs, info = env.reset(seed=0)
     scene: occluded_grasp_env.OccludedGraspEnv = env.unwrapped  # type: ignore[assignment]
     model, ids = scene.model, scene.ids
@@ -109,7 +118,42 @@ def main() -> None:
                 f"  {joints[5]:6.3f}   {'yes' if ok else 'no'}"
             )
     print(f"joint 6 limit: {ids.arm_joint_high[5]:.4f} rad; start posture {INITIAL_JOINTS[5]:.2f}")
+    if args.settle is not None:
+        settle(env, scene, obs["desired_goal"], math.radians(args.settle), half, wall_x, floor_z)
     env.close()
+
+
+def settle(
+    env: gymnasium.Env,
+    scene: occluded_grasp_env.OccludedGraspEnv,
+    goal: FloatArray,
+    tilt: float,
+    half: FloatArray,
+    wall_x: float,
+    floor_z: float,
+) -> None:
+    """Teleport arm and box into the goal grasp at ``tilt`` and report what the env says."""
+    model, data, ids = scene.model, scene.data, scene.ids
+    assert model is not None and data is not None and ids is not None
+    # 1 mm off the wall and floor, so the box starts free of contact and drops into place.
+    box = leaning_box_pose(tilt, half, wall_x - 0.001, floor_z + 0.001)
+    target = goal_grip_pose(box, goal)
+    limits = (ids.arm_joint_low + 0.1, ids.arm_joint_high - 0.1)
+    joints, _, _ = clamped_ik(model, data, ids.arm_qpos, ids.arm_dofs, ids.grip_site, target, limits)
+    data.qpos[ids.arm_qpos] = joints
+    data.qpos[ids.object_qpos : ids.object_qpos + 7] = box
+    data.qvel[:] = 0.0
+    mujoco.mj_forward(model, data)
+    scene.controller.hold_current_pose(model, data, ids)
+    for _ in range(5):
+        _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
+    up = quat_rotate(info["object_pose"][3:], (0.0, 0.0, 1.0))
+    print(
+        f"settled from {math.degrees(tilt):.0f}°: box at {math.degrees(math.acos(up[2])):.1f}°,"
+        f" grip {info['pos_diff']:.2f} cm / {info['rot_diff']:.1f}° from the goal,"
+        f" penalty {info['occlusion_penalty']:.2f}, success {bool(info['is_success'])},"
+        f" grasp-and-lift {scene.grasp_and_lift()}"
+    )
 
 
 if __name__ == "__main__":
