@@ -124,3 +124,9 @@ def test_train_resume_eval_plot(tmp_path: Path, capsys: pytest.CaptureFixture[st
     png = tmp_path / "curves.png"
     assert plot_main([str(run), "--out", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_labels_env_steps_in_thousands() -> None:
+    from occluded_grasp_agents.plot import _thousands
+
+    assert [_thousands(v, 0) for v in (0, 500, 4000, 120000, 1500)] == ["0", "500", "4k", "120k", "1.5k"]

@@ -34,6 +34,11 @@ def wall_clock(run: Path, steps: np.ndarray) -> np.ndarray:
     return minutes
 
 
+def _thousands(value: float, _position: int) -> str:
+    """Axis label for env steps: 120k rather than 120000, so long runs' ticks do not collide."""
+    return f"{value / 1000:g}k" if abs(value) >= 1000 else f"{value:g}"
+
+
 def plot_runs(runs: list[Path], out: Path) -> None:
     """One PNG: each panel against env steps (top row) and wall-clock minutes (bottom row)."""
     import matplotlib
@@ -62,6 +67,7 @@ def plot_runs(runs: list[Path], out: Path) -> None:
                 axes[1, col].plot(wall_clock(run, data[:, 0]), data[:, 1], label=tag)
             axes[0, col].set_title(title)
             axes[0, col].set_xlabel("env steps")
+            axes[0, col].xaxis.set_major_formatter(_thousands)
             axes[1, col].set_xlabel("wall-clock minutes")
             if name == "eval/success_rate":
                 for row in (0, 1):
