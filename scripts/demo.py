@@ -21,8 +21,8 @@ from typing import Any
 import gymnasium
 import imageio.v3 as iio
 import numpy as np
+from _demo_options import add_video_arguments, atomic_path, check_video_arguments
 
-import occluded_grasp_env
 from occluded_grasp_env.scripted import reach_goal_action
 
 SCENARIOS = ("Ground", "Side", "None")
@@ -51,15 +51,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
     parser.add_argument("--episodes", type=int, default=1, help="episodes per scenario (>= 1)")
-    parser.add_argument("--camera", default="sideview", choices=occluded_grasp_env.CAMERAS)
-    parser.add_argument(
-        "--size", type=int, default=352, help="video frame height and width in pixels (a multiple of 16)"
-    )
+    add_video_arguments(parser)
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
-    if args.size % 16 or not 64 <= args.size <= 1280:
-        parser.error(f"--size {args.size}: must be a multiple of 16 within [64, 1280]")
+    check_video_arguments(parser, args)
     os.environ.setdefault("MUJOCO_GL", "egl")
     args.out.mkdir(parents=True, exist_ok=True)
 
@@ -77,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
             start = time.perf_counter()
             frames, result = run_episode(env, seed=episode)
             video = args.out / f"{name.lower()}_{episode}.mp4"
-            _write_atomically(video, lambda p, f=frames: iio.imwrite(p, np.stack(f), fps=4, extension=".mp4"))
+            with atomic_path(video) as tmp:
+                iio.imwrite(tmp, np.stack(frames), fps=4, extension=".mp4")
             rows.append(
                 {
                     "scenario": name,
@@ -92,8 +89,10 @@ def main(argv: list[str] | None = None) -> int:
         env.close()
 
     montage = args.out / "montage.png"
-    _write_atomically(montage, lambda p: iio.imwrite(p, np.concatenate(stills, axis=0), extension=".png"))
-    _write_atomically(args.out / "results.json", lambda p: Path(p).write_text(json.dumps(rows, indent=2)))
+    with atomic_path(montage) as tmp:
+        iio.imwrite(tmp, np.concatenate(stills, axis=0), extension=".png")
+    with atomic_path(args.out / "results.json") as tmp:
+        tmp.write_text(json.dumps(rows, indent=2))
     print("Scripted reach-the-goal controller (not a learned policy); success = policy phase, lift after it.")
     print(f"{'scenario':9s} {'ep':>2s} {'success':>7s} {'lift':>5s} {'final reward':>12s} {'penalty':>8s}")
     for r in rows:
@@ -103,13 +102,6 @@ def main(argv: list[str] | None = None) -> int:
         )
     print(f"wrote {len(rows)} videos, {montage} and {args.out / 'results.json'}")
     return 0
-
-
-def _write_atomically(path: Path, write: Any) -> None:
-    """Write to a temporary sibling, then rename, so no half-written file is ever left."""
-    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
-    write(tmp)
-    os.replace(tmp, path)
 
 
 if __name__ == "__main__":

@@ -25,9 +25,10 @@ import mujoco
 import numpy as np
 
 import occluded_grasp_env
+from occluded_grasp_env.controllers import orientation_error
 from occluded_grasp_env.env import INITIAL_JOINTS
 from occluded_grasp_env.goals import GRIP_SITE_OFFSET
-from occluded_grasp_env.rotations import FloatArray, quat_mul, quat_rotate
+from occluded_grasp_env.rotations import FloatArray, compose_pose, quat_rotate
 
 IK_ITERATIONS = 800
 IK_DAMPING = 1e-3
@@ -42,8 +43,7 @@ def leaning_box_pose(tilt: float, half: FloatArray, wall_x: float, floor_z: floa
 
 def goal_grip_pose(box: FloatArray, goal: FloatArray) -> tuple[FloatArray, FloatArray]:
     """World grip-site position and rotation matrix of the goal hand pose on ``box``."""
-    hand_quat = quat_mul(box[3:], goal[3:])
-    hand_pos = box[:3] + quat_rotate(box[3:], goal[:3])
+    hand_pos, hand_quat = compose_pose(box[:3], box[3:], goal[:3], goal[3:])
     rot = np.zeros(9)
     mujoco.mju_quat2Mat(rot, hand_quat)
     site = hand_pos + GRIP_SITE_OFFSET * quat_rotate(hand_quat, (0.0, 0.0, 1.0))
@@ -72,7 +72,7 @@ def clamped_ik(
         mujoco.mj_comPos(model, data)
         rot = data.site_xmat[site_id].reshape(3, 3)
         error[:3] = pos_goal - data.site_xpos[site_id]
-        error[3:] = 0.5 * sum(np.cross(rot[:, i], rot_goal[:, i]) for i in range(3))
+        error[3:] = orientation_error(rot_goal, rot)  # the controller's own error, |e| = sin(angle)
         mujoco.mj_jacSite(model, data, jac_pos, jac_rot, site_id)
         jac = np.vstack((jac_pos, jac_rot))[:, arm_dofs]
         step = jac.T @ np.linalg.solve(jac @ jac.T + IK_DAMPING * np.eye(6), error)

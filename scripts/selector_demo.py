@@ -28,8 +28,7 @@ from typing import Any
 
 import imageio.v3 as iio
 import numpy as np
-
-import occluded_grasp_env
+from _demo_options import add_video_arguments, atomic_path, check_video_arguments
 
 SELECTORS = ("size", "qvalue")
 SCENARIOS = ("ground", "side", "none")
@@ -47,15 +46,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--side", default="side", help="top-grasp policy: checkpoint folder or pretrained name"
     )
-    parser.add_argument("--camera", default="sideview", choices=occluded_grasp_env.CAMERAS)
-    parser.add_argument(
-        "--size", type=int, default=352, help="video frame height and width in pixels (a multiple of 16)"
-    )
+    add_video_arguments(parser)
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
-    if args.size % 16 or not 64 <= args.size <= 1280:
-        parser.error(f"--size {args.size}: must be a multiple of 16 within [64, 1280]")
+    check_video_arguments(parser, args)
     os.environ.setdefault("MUJOCO_GL", "egl")
     from occluded_grasp_agents.io import write_json
     from policy_selector import SelectorPolicy
@@ -97,9 +92,8 @@ def main(argv: list[str] | None = None) -> int:
         }
 
     montage = args.out / "montage.png"
-    tmp = montage.with_name(f".{montage.name}.tmp.png")  # written beside, then renamed
-    iio.imwrite(tmp, np.concatenate(stills, axis=0), extension=".png")
-    os.replace(tmp, montage)
+    with atomic_path(montage) as tmp:
+        iio.imwrite(tmp, np.concatenate(stills, axis=0), extension=".png")
     results_path = args.out / "results.json"
     write_json(results_path, payload)
     seconds = time.perf_counter() - start
