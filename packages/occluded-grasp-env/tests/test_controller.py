@@ -108,6 +108,33 @@ def test_joint_limit_margin_sets_how_close_a_goal_may_come_to_a_limit() -> None:
         assert u.controller.set_action(u.model, u.data, u.ids, action, 0.03, 0.2) is accepted
 
 
+@pytest.mark.parametrize("mode", ["reject", "clamp"])
+def test_joint_limit_mode_decides_what_is_left_of_a_command_at_a_limit(mode: str) -> None:
+    env = make(joint_noise=0.0, joint_limit_mode=mode)
+    env.reset(seed=0)
+    u = env.unwrapped
+    limit = u.ids.arm_joint_low[6] + u.controller.joint_limit_margin
+    roll = np.array([0, 0, 0, 0, 0, 1.0])  # turns joint 7 towards its lower limit
+    for _ in range(32):
+        env.step(roll)
+    assert u.data.qpos[6] == pytest.approx(limit, abs=0.1)
+    rejected = u.controller.rejected_goals
+    before = grip_site(env).copy()
+    env.step(np.array([0.5, 0, 0, 0, 0, 1.0]))  # the roll is infeasible, the push is not
+    moved = grip_site(env) - before
+    assert u.controller.rejected_goals == rejected + 1
+    assert u.data.qpos[6] > limit - 0.02  # never driven past the margin
+    if mode == "reject":
+        assert np.linalg.norm(moved) < 1e-3  # the whole goal dropped: the arm stands still
+    else:
+        assert moved[0] > 3e-3  # the push goes through
+
+
+def test_joint_limit_mode_unknown_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"joint_limit_mode='soft'; allowed: \['reject', 'clamp'\]"):
+        make(joint_limit_mode="soft")
+
+
 @pytest.mark.parametrize("margin", [-0.01, 0.6, float("nan")])
 def test_joint_limit_margin_out_of_range_is_refused(margin: float) -> None:
     with pytest.raises(ValueError, match="joint_limit_margin"):

@@ -25,9 +25,11 @@ from occluded_grasp_env.scene import SceneIds
 
 ControllerName = Literal["osc6d", "xz"]
 LawName = Literal["impedance", "operational"]
+JointLimitMode = Literal["reject", "clamp"]
 CONTROLLERS: Final[tuple[str, ...]] = ("osc6d", "xz")
 LAWS: Final[tuple[str, ...]] = ("impedance", "operational")
 ACTION_DIMS: Final[dict[str, int]] = {"osc6d": 6, "xz": 3}
+JOINT_LIMIT_MODES: Final[tuple[str, ...]] = ("reject", "clamp")
 
 #: Box the grip-site goal is clipped to during the policy phase (world frame, metres).
 POSITION_LOW: Final = np.array([0.4, -0.2, 0.0])
@@ -110,6 +112,7 @@ class OperationalSpaceController:
         law: LawName,
         gains: Gains,
         joint_limit_margin: float = JOINT_LIMIT_MARGIN,
+        joint_limit_mode: JointLimitMode = "reject",
     ) -> None:
         if mapping not in CONTROLLERS:
             raise ValueError(f"controller={mapping!r}; allowed: {list(CONTROLLERS)}")
@@ -117,7 +120,10 @@ class OperationalSpaceController:
             raise ValueError(f"osc_law={law!r}; allowed: {list(LAWS)}")
         if not (math.isfinite(joint_limit_margin) and 0.0 <= joint_limit_margin <= 0.5):
             raise ValueError(f"joint_limit_margin={joint_limit_margin!r} must be in [0, 0.5] rad")
+        if joint_limit_mode not in JOINT_LIMIT_MODES:
+            raise ValueError(f"joint_limit_mode={joint_limit_mode!r}; allowed: {list(JOINT_LIMIT_MODES)}")
         self.joint_limit_margin = float(joint_limit_margin)
+        self.joint_limit_mode = joint_limit_mode
         self.mapping = mapping
         self.law = law
         self.gains = gains
@@ -171,10 +177,14 @@ class OperationalSpaceController:
         max_translation: float,
         max_rotation: float,
     ) -> bool:
-        """Turn an action in [−1, 1] into a new goal; returns False if the goal was rejected.
+        """Turn an action in [−1, 1] into a new goal; returns False if it was infeasible.
 
         A goal whose one-step joint solution leaves the joint limits (minus a margin) is
-        rejected and the previous goal is kept, as in the original.
+        infeasible. ``joint_limit_mode="reject"`` keeps the previous goal, as in the original.
+        ``"clamp"`` clips that joint solution to the limits (never further in than the joints are
+        now) and takes the pose step it makes to first order, ``J·Δq``: the part of the command
+        the limits allow. Why: under ``"reject"`` every action near a limit leaves the arm where
+        it is, so a learner's critic is flat in the action there and its policy gradient is zero.
         """
         pos, rot, jac = self._grip_state(model, data, ids)
         if self.mapping == "osc6d":
@@ -188,16 +198,22 @@ class OperationalSpaceController:
             goal_rot = rotation_about_y(pitch + float(action[2]) * max_rotation) @ self.initial_rot
         goal_pos = np.clip(goal_pos, POSITION_LOW, POSITION_HIGH)
         step = np.concatenate((goal_pos - pos, orientation_error(goal_rot, rot)))
-        q_next = data.qpos[ids.arm_qpos] + np.linalg.pinv(jac) @ step
-        feasible = bool(
-            np.all(q_next > ids.arm_joint_low + self.joint_limit_margin)
-            and np.all(q_next < ids.arm_joint_high - self.joint_limit_margin)
-        )
+        q_now = data.qpos[ids.arm_qpos]
+        q_step = np.linalg.pinv(jac) @ step
+        low = ids.arm_joint_low + self.joint_limit_margin
+        high = ids.arm_joint_high - self.joint_limit_margin
+        q_next = q_now + q_step
+        feasible = bool(np.all(q_next > low) and np.all(q_next < high))
         if feasible:
             self.goal_pos, self.goal_rot = goal_pos, goal_rot
-        else:
-            self.rejected_goals += 1
-        return feasible
+            return True
+        self.rejected_goals += 1
+        if self.joint_limit_mode == "clamp":
+            q_clamped = np.clip(q_next, np.minimum(low, q_now), np.maximum(high, q_now))
+            allowed = jac @ (q_clamped - q_now)
+            self.goal_pos = np.clip(pos + allowed[:3], POSITION_LOW, POSITION_HIGH)
+            self.goal_rot = rotation_from_vector(allowed[3:]) @ rot
+        return False
 
     def hold_current_pose(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> None:
         pos, rot, _ = self._grip_state(model, data, ids)

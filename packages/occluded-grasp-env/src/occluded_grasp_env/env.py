@@ -126,7 +126,9 @@ class OccludedGraspEnv(GoalEnv):
     * ``controller``: ``"osc6d"`` (default) or ``"xz"``. ``osc_law``: ``"impedance"`` (default)
       or ``"operational"``. ``kp_position``, ``kp_orientation``, ``damping_ratio``: gains.
       ``joint_limit_margin``: a goal whose one-step joint solution comes closer than this (rad) to a
-      joint limit is rejected and the previous goal kept (0.1, the original's).
+      joint limit is infeasible (0.1, the original's). ``joint_limit_mode``: ``"reject"`` (default,
+      the original's) keeps the previous goal; ``"clamp"`` keeps the part of the command the
+      limits allow, so the arm is never frozen by one infeasible component.
     * ``physics``: ``"fast"`` (default) or ``"reference"`` (the original's settings).
       ``control_freq``: torque update rate in Hz (≥ 100; default from the preset).
     * ``goal_range``: ``"fixed"`` (default), ``"all"``, a face name or a ``(min, max)`` pair.
@@ -161,6 +163,7 @@ class OccludedGraspEnv(GoalEnv):
         kp_orientation: float = 30.0,
         damping_ratio: float = 1.0,
         joint_limit_margin: float = JOINT_LIMIT_MARGIN,
+        joint_limit_mode: str = "reject",
         alpha1: float = 50.0,
         alpha2: float = 2.0,
         beta: float = 200.0,
@@ -208,6 +211,7 @@ class OccludedGraspEnv(GoalEnv):
             osc_law,  # type: ignore[arg-type]
             Gains(kp_position=kp_position, kp_orientation=kp_orientation, damping_ratio=damping_ratio),
             joint_limit_margin,
+            joint_limit_mode,  # type: ignore[arg-type]
         )
         self.randomizations = self._build_randomizations(goal_range, object_size, wall_gap, randomization)
         self.render_mode = render_mode
