@@ -55,6 +55,7 @@ def test_console_scripts_show_help(script: str) -> None:
             "--eval-episodes",
             "--clamp-target-q",
             "--her-ratio",
+            "--warm-start",
         ):
             assert flag in result.stdout
 
@@ -69,6 +70,7 @@ def test_console_scripts_show_help(script: str) -> None:
         (["--out", "X", "--env-kwargs", '{"physics": "slow"}'], "allowed: ['reference', 'fast']"),
         (["--total-steps", "10"], "--out DIR is required"),
         (["--resume", "nowhere"], "no config.json there"),
+        (["--out", "X", "--warm-start", "nowhere"], "--warm-start nowhere: no training state there"),
     ],
 )
 def test_train_rejects_bad_arguments(

@@ -23,7 +23,16 @@ def run_dirs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     train(full, total_steps=240)
     train(split, total_steps=120)
     train(split, resume=True, total_steps=240)
-    return {"full": full, "split": split}
+    warm = root / "warm"
+    train(warm, total_steps=240, warm_start=str(split_at_120(root, split)))
+    return {"full": full, "split": split, "warm": warm}
+
+
+def split_at_120(root: Path, split: Path) -> Path:
+    """A copy of the split run's first half (its state at 120 steps), to warm-start from."""
+    half = root / "half"
+    train(half, total_steps=120)
+    return half
 
 
 def test_run_folder_layout(run_dirs: dict[str, Path]) -> None:
@@ -119,3 +128,33 @@ def test_parallel_envs_with_adr_run_and_log_the_boundaries(tmp_path: Path) -> No
     assert logged.read_text().splitlines()[-1] == "160,1.5"
     state = json.loads((tmp_path / "parallel" / "state" / "trainer.json").read_text())
     assert [b["name"] for b in state["adr"]["boundaries"]] == ["goal_low", "goal_high"]
+
+
+def test_warm_start_with_the_same_settings_continues_like_a_resume(run_dirs: dict[str, Path]) -> None:
+    for name in ("actor.safetensors", "critic.safetensors"):
+        a = load_file(str(run_dirs["full"] / "policy" / name))
+        b = load_file(str(run_dirs["warm"] / "policy" / name))
+        assert all(torch.equal(a[k], b[k]) for k in a), f"{name} differs after a warm start"
+    history = json.loads((run_dirs["warm"] / "history.json").read_text())
+    assert [row["env_steps"] for row in history] == [120, 240]  # the source's evaluations carry over
+    best = load_policy(run_dirs["warm"] / "best_policy").manifest
+    assert best["env_steps"] == 240  # best_policy/ is the new run's own
+    path = run_dirs["warm"] / "logs" / "csv" / "scalars" / "train" / "train_final_reward.csv"
+    steps = [int(line.split(",")[0]) for line in path.read_text().splitlines()]
+    assert steps == list(range(40, 241, 40))  # the source's logs, then this run's
+
+
+def test_warm_start_may_change_the_env_arguments_only(run_dirs: dict[str, Path], tmp_path: Path) -> None:
+    source = run_dirs["full"]
+    trainer = train(
+        tmp_path / "clamp",
+        total_steps=280,
+        warm_start=str(source),
+        env_kwargs={"joint_limit_mode": "clamp"},
+    )
+    assert trainer.progress.env_steps == 280
+    assert load_policy(tmp_path / "clamp" / "policy").env_kwargs == {"joint_limit_mode": "clamp"}
+    with pytest.raises(ValueError, match=r"--warm-start .*other settings: \{'batch_size': \(32, 64\)\}"):
+        train(tmp_path / "wider", total_steps=280, warm_start=str(source), batch_size=64)
+    with pytest.raises(ValueError, match="this run's own folder; use --resume"):
+        train(source, total_steps=280, warm_start=str(source))

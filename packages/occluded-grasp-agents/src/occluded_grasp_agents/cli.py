@@ -51,6 +51,8 @@ def train_main(argv: list[str] | None = None) -> int:
         if (args.out / "state").exists():
             parser.error(f"--out {args.out} already holds a run; use --resume {args.out} or another folder")
         config, out = config_from_args(args), args.out
+        if config.warm_start and not (Path(config.warm_start) / "state" / "trainer.json").is_file():
+            parser.error(f"--warm-start {config.warm_start}: no training state there (not a run folder)")
     try:
         config.validate()
         if config.adr != "none":

@@ -49,6 +49,11 @@ class TrainConfig:
     checkpoint_minutes: float = _f(5.0, "wall-clock minutes between training-state checkpoints")
     threads: int = _f(0, "torch CPU threads (0: torch's default)")
     progress: bool = _f(True, "show a progress bar")
+    warm_start: str = _f(
+        "",
+        "run folder whose last checkpoint this run starts from (networks, optimizers, replay "
+        "buffer, counters, logs); only env_kwargs, total_steps and the run-time options may differ",
+    )
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first bad field and what is allowed."""

@@ -10,6 +10,7 @@ resumed run replays the same episodes.
 from __future__ import annotations
 
 import json
+import shutil
 import time
 import warnings
 from collections.abc import Mapping
@@ -53,6 +54,9 @@ POLICY_DIR = "policy"
 #: Stable-Baselines3's ``EvalCallback`` best model: SAC's evaluations dip between good ones.
 BEST_POLICY_DIR = "best_policy"
 LOG_DIR = "logs"
+#: Settings a resumed run may change; a warm start may also change the env arguments.
+RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes")
+WARM_START_SETTINGS = (*RUNTIME_SETTINGS, "threads", "warm_start", "env_kwargs")
 #: What the buffer keeps of each transition (the env's other info entries are only logged).
 KEEP_KEYS = (
     "observation",
@@ -155,11 +159,14 @@ class Trainer:
     def run(self, resume: bool = False) -> Progress:
         """Train until ``total_steps``; with ``resume``, continue from ``out/state`` first."""
         self.out.mkdir(parents=True, exist_ok=True)
+        continued = resume or bool(self.config.warm_start)
         if resume:
-            self._load_state(self.out / STATE_DIR)
+            self._load_state(self.out / STATE_DIR, RUNTIME_SETTINGS)
         else:
+            if self.config.warm_start:
+                self._warm_start(Path(self.config.warm_start))
             write_json(self.out / "config.json", self.config.to_json())
-        self._open_loggers(truncate_after=self.progress.env_steps if resume else None)
+        self._open_loggers(truncate_after=self.progress.env_steps if continued else None)
         random_frames = max(0, self.config.warmup_steps - self.progress.env_steps)
         self.collector = Collector(
             self.env,
@@ -426,20 +433,38 @@ class Trainer:
     def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
         return {"actor": self.optim_actor, "critic": self.optim_critic, "alpha": self.optim_alpha}
 
-    def _load_state(self, folder: Path) -> None:
+    def _warm_start(self, source: Path) -> None:
+        """Continue another run's training under new env arguments, in this run's folder.
+
+        Everything a resume restores is taken over (so the first steps after the switch are
+        the ones that run would have taken), plus its logs up to that checkpoint, so the curves
+        run on. Its best evaluation is not: ``best_policy/`` is this run's own.
+        """
+        if source.resolve() == self.out.resolve():
+            raise ValueError(f"--warm-start {source} is this run's own folder; use --resume")
+        self._load_state(source / STATE_DIR, WARM_START_SETTINGS, flag="--warm-start")
+        self.progress.best_eval = None
+        logs = source / LOG_DIR / "csv"
+        if logs.is_dir():
+            shutil.copytree(logs, self.out / LOG_DIR / "csv", dirs_exist_ok=True)
+
+    def _load_state(self, folder: Path, may_change: tuple[str, ...], flag: str = "--resume") -> None:
         if not (folder / "trainer.json").is_file():
             raise FileNotFoundError(
-                f"{folder}: no training state to resume (expected {folder / 'trainer.json'})"
+                f"{folder}: no training state to continue (expected {folder / 'trainer.json'})"
             )
         meta = read_json(folder / "trainer.json")
         saved = TrainConfig.from_json(meta["config"])
         changed = {
             k: (v, getattr(self.config, k))
             for k, v in saved.to_json().items()
-            if k not in ("total_steps", "progress", "checkpoint_minutes") and v != getattr(self.config, k)
+            if k not in may_change and v != getattr(self.config, k)
         }
         if changed:
-            raise ValueError(f"--resume {self.out}: the run was started with other settings: {changed}")
+            raise ValueError(
+                f"{flag} {folder.parent}: the run was started with other settings: {changed}; "
+                f"only {list(may_change)} may differ"
+            )
         self.loss.load_state_dict(load_tensors(folder / "loss.safetensors"))
         optim_tensors = load_tensors(folder / "optimizers.safetensors")
         for name, optim in self._optimizers().items():
