@@ -23,16 +23,10 @@ def run_dirs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     train(full, total_steps=240)
     train(split, total_steps=120)
     train(split, resume=True, total_steps=240)
-    warm = root / "warm"
-    train(warm, total_steps=240, warm_start=str(split_at_120(root, split)))
+    half, warm = root / "half", root / "warm"
+    train(half, total_steps=120)  # the split run's state at 120 steps, kept to warm-start from
+    train(warm, total_steps=240, warm_start=str(half))
     return {"full": full, "split": split, "warm": warm}
-
-
-def split_at_120(root: Path, split: Path) -> Path:
-    """A copy of the split run's first half (its state at 120 steps), to warm-start from."""
-    half = root / "half"
-    train(half, total_steps=120)
-    return half
 
 
 def test_run_folder_layout(run_dirs: dict[str, Path]) -> None:

@@ -54,7 +54,7 @@ POLICY_DIR = "policy"
 #: Stable-Baselines3's ``EvalCallback`` best model: SAC's evaluations dip between good ones.
 BEST_POLICY_DIR = "best_policy"
 LOG_DIR = "logs"
-#: Settings a resumed run may change; a warm start may also change the env arguments.
+#: Settings a resumed run may change; a warm start may also change the env arguments and threads.
 RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes")
 WARM_START_SETTINGS = (*RUNTIME_SETTINGS, "threads", "warm_start", "env_kwargs")
 #: What the buffer keeps of each transition (the env's other info entries are only logged).
