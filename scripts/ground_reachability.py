@@ -9,7 +9,8 @@ margin the controller could use. Kinematics only: contacts are not simulated.
 
 ``--settle TILT`` then checks that such a pose is a real, stable success: it puts the arm at the
 solution for that tilt (margin 0.1) and the box leaning on the wall, lets the box settle for a
-few env steps with zero actions, and reports the env's success and its grasp-and-lift.
+few env steps with zero actions, and reports the env's success and its grasp-and-lift. At 90°
+the box stands on its far face, taller than the wall, and the grasp has one finger over the wall.
 
     python scripts/ground_reachability.py [--tilts 30 35 40 45 50] [--margins 0.1 0.05 0]
         [--settle 45]
@@ -88,8 +89,8 @@ def main() -> None:
     parser.add_argument("--settle", type=float, default=None, metavar="TILT")
     args = parser.parse_args()
     for tilt in [*args.tilts, *([] if args.settle is None else [args.settle])]:
-        if not 0.0 <= tilt < 90.0:
-            parser.error(f"tilt {tilt}: must be in [0, 90) degrees")
+        if not 0.0 <= tilt <= 90.0:
+            parser.error(f"tilt {tilt}: must be in [0, 90] degrees")
     if any(not 0.0 <= m <= 0.5 for m in args.margins):
         parser.error(f"--margins {args.margins}: each must be in [0, 0.5] rad")
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gymnasium
 import numpy as np
+import pytest
 import torch
 from torchrl.envs.utils import RandomPolicy
 
@@ -13,9 +14,9 @@ from occluded_grasp_agents.trainer import KEEP_KEYS
 from occluded_grasp_env.reward import RewardWeights
 
 
-def _filled_buffer(her_ratio: float, episodes: int = 3):  # type: ignore[no-untyped-def]
+def _filled_buffer(her_ratio: float, episodes: int = 3, env_id: str = "OccludedGrasp-Ground-v0"):  # type: ignore[no-untyped-def]
     torch.manual_seed(0)
-    env = make_torchrl_env("OccludedGrasp-Ground-v0", {})
+    env = make_torchrl_env(env_id, {})
     rb = make_replay_buffer(1000, 256, her_ratio, RewardWeights())
     for i in range(episodes):
         env.set_seed(i)
@@ -24,15 +25,19 @@ def _filled_buffer(her_ratio: float, episodes: int = 3):  # type: ignore[no-unty
     return rb
 
 
-def test_relabelled_rewards_equal_the_envs_compute_reward() -> None:
-    rb = _filled_buffer(her_ratio=1.0)
+@pytest.mark.parametrize("env_id", ["OccludedGrasp-Ground-v0", "OccludedGrasp-Side-v0"])
+def test_relabelled_rewards_equal_the_envs_compute_reward(env_id: str) -> None:
+    """Side's wall term and Ground's lack of one both survive the buffer."""
+    rb = _filled_buffer(her_ratio=1.0, env_id=env_id)
     batch = rb.sample()
-    env = gymnasium.make("OccludedGrasp-Ground-v0").unwrapped
+    env = gymnasium.make(env_id).unwrapped
     info = {
         "object_pose": batch["next", "object_pose"].double().numpy(),
         "floor_z": batch["next", "floor_z"].double().numpy(),
         "wall_x": batch["next", "wall_x"].double().numpy(),
+        "wall_penalty": batch["next", "wall_penalty"].numpy(),
     }
+    assert (info["wall_penalty"] == (env_id == "OccludedGrasp-Side-v0")).all()
     expected = env.compute_reward(
         batch["next", "achieved_goal"].double().numpy(), batch["desired_goal"].double().numpy(), info
     )

@@ -53,6 +53,7 @@ def test_spaces_and_info_keys(env_id: str) -> None:
         "object_pose",
         "floor_z",
         "wall_x",
+        "wall_penalty",
         "object_size",
         "occlusion_type",
         "physics_error",

@@ -85,6 +85,19 @@ def test_mixed_draws_every_type_and_options_pick_one() -> None:
     np.testing.assert_allclose(info["object_size"], [0.06, 0.2, 0.06])
 
 
+def test_wall_penalty_follows_the_episodes_occlusion_type_unless_set() -> None:
+    """Ground charges only the floor (the paper's code), Side and None the wall too (DeepRob's)."""
+    env = make("OccludedGrasp-Mixed-v0").unwrapped
+    for kind, counts in (("ground", False), ("side", True), ("none", True), ("ground", False)):
+        _, info = env.reset(seed=0, options={"occlusion_type": kind})
+        assert info["wall_penalty"] == counts, kind
+        _, _, _, _, info = env.step(np.zeros(6))
+        assert info["wall_penalty"] == counts, kind
+    forced = make("OccludedGrasp-Ground-v0", wall_penalty=True).unwrapped
+    assert forced.reset(seed=0)[1]["wall_penalty"]
+    assert not make("OccludedGrasp-Side-v0", wall_penalty=False).unwrapped.reset(seed=0)[1]["wall_penalty"]
+
+
 @pytest.mark.parametrize(
     ("env_id", "goal_range", "bounds"),
     [

@@ -28,6 +28,7 @@ def _random_transitions(n: int, seed: int) -> tuple[np.ndarray, np.ndarray, list
             "object_pose": objects[i],
             "floor_z": np.float64(0.065 + 0.01 * rng.normal()),
             "wall_x": np.float64(0.725),
+            "wall_penalty": np.bool_(i % 2),
         }
         for i in range(n)
     ]
@@ -65,10 +66,12 @@ def test_torch_twin_matches_numpy() -> None:
     obj = np.stack([i["object_pose"] for i in infos])
     floor = np.array([i["floor_z"] for i in infos])
     wall = np.array([i["wall_x"] for i in infos])
-    ref = reward_terms(achieved, desired, obj, floor, wall)
+    counts = np.array([i["wall_penalty"] for i in infos])
+    ref = reward_terms(achieved, desired, obj, floor, wall, counts)
     for dtype, tol in ((torch.float64, 1e-10), (torch.float32, 1e-4)):
         out = reward_terms_torch(
-            *(torch.as_tensor(x, dtype=dtype) for x in (achieved, desired, obj, floor, wall))
+            *(torch.as_tensor(x, dtype=dtype) for x in (achieved, desired, obj, floor, wall)),
+            torch.as_tensor(counts),
         )
         for key in ("reward", "pose_reward", "occlusion_penalty", "pos_diff", "rot_diff"):
             np.testing.assert_allclose(
@@ -103,7 +106,7 @@ def test_quaternion_sign_does_not_change_the_rotation_distance() -> None:
     goal = grasp_pose(1.5, np.array([0.075, 0.1, 0.025]), "ground")
     flipped = goal.copy()
     flipped[3:] *= -1.0
-    terms = reward_terms(flipped, goal, [0.65, 0, 0.09, 1, 0, 0, 0], 0.065, 0.725)
+    terms = reward_terms(flipped, goal, [0.65, 0, 0.09, 1, 0, 0, 0], 0.065, 0.725, True)
     assert terms["rot_diff"] == pytest.approx(0.0, abs=1e-6)
 
 
@@ -111,16 +114,40 @@ def test_success_needs_position_rotation_and_no_penalty() -> None:
     goal = grasp_pose(1.5, np.array([0.075, 0.1, 0.025]), "ground")
     tipped = np.concatenate(([0.6, 0, 0.2], axis_angle_quat((0, 1, 0), np.pi / 2)))
     flat = np.array([0.65, 0, 0.09, 1, 0, 0, 0])
-    assert reward_terms(goal, goal, tipped, 0.065, 0.725)["is_success"]
-    assert not reward_terms(goal, goal, flat, 0.065, 0.725)["is_success"]  # blocked by the floor
+    assert reward_terms(goal, goal, tipped, 0.065, 0.725, True)["is_success"]
+    assert not reward_terms(goal, goal, flat, 0.065, 0.725, True)["is_success"]  # blocked by the floor
     near = goal.copy()
     near[0] += 0.025
-    assert reward_terms(near, goal, tipped, 0.065, 0.725)["is_success"]
+    assert reward_terms(near, goal, tipped, 0.065, 0.725, True)["is_success"]
     near[0] += 0.01
-    assert not reward_terms(near, goal, tipped, 0.065, 0.725)["is_success"]
+    assert not reward_terms(near, goal, tipped, 0.065, 0.725, True)["is_success"]
     turned = goal.copy()
     turned[3:] = quat_mul(axis_angle_quat((0, 0, 1), np.radians(11)), goal[3:])
-    assert not reward_terms(turned, goal, tipped, 0.065, 0.725)["is_success"]
+    assert not reward_terms(turned, goal, tipped, 0.065, 0.725, True)["is_success"]
+
+
+def test_wall_term_counts_only_where_the_transition_says() -> None:
+    """A box tipped up to stand against the wall: the Ground grasp has one finger over the wall."""
+    goal = grasp_pose(1.5, np.array([0.075, 0.1, 0.025]), "ground")
+    standing = np.concatenate(([0.70, 0, 0.14], axis_angle_quat((0, 1, 0), np.pi / 2)))
+    free = reward_terms(goal, goal, standing, 0.065, 0.725, False)
+    assert free["is_success"] and free["occlusion_penalty"] == 0.0
+    charged = reward_terms(goal, goal, standing, 0.065, 0.725, True)
+    # Finger base and tip 1.5 cm beyond the wall, the hand's end 6.5 cm: beta * mean over six points.
+    assert charged["occlusion_penalty"] == pytest.approx(-200 * (0.015 + 0.015 + 0.065) / 6, abs=1e-6)
+    assert not charged["is_success"]
+    batched = reward_terms([goal, goal], [goal, goal], standing, 0.065, 0.725, [False, True])
+    np.testing.assert_array_equal(batched["is_success"], [True, False])
+
+
+def test_batched_transitions_differ_where_the_wall_counts() -> None:
+    env = make().unwrapped
+    achieved, desired, infos = _random_transitions(64, 0)
+    with_flag = env.compute_reward(achieved, desired, infos)
+    all_on = env.compute_reward(achieved, desired, [dict(i, wall_penalty=np.bool_(True)) for i in infos])
+    counted = np.array([bool(i["wall_penalty"]) for i in infos])
+    np.testing.assert_array_equal(with_flag[counted], all_on[counted])
+    assert np.all(all_on <= with_flag) and np.any(all_on[~counted] < with_flag[~counted])
 
 
 def test_reward_weights_are_used() -> None:

@@ -63,6 +63,7 @@ def test_step_before_reset_explains() -> None:
         ({"randomization": {"table_fricton": 0.3}}, "unknown randomization 'table_fricton'"),
         ({"randomization": {"table_friction": (0.5, 0.1)}}, "low must be <= high"),
         ({"kp_position": float("nan")}, "kp_position"),
+        ({"wall_penalty": "yes"}, r"wall_penalty='yes'; allowed: None \(per occlusion type\), True, False"),
     ],
 )
 @pytest.mark.filterwarnings("ignore:.*not in the possible render_modes:UserWarning")

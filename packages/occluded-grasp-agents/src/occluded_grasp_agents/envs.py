@@ -20,8 +20,8 @@ logging.getLogger("torchrl").setLevel(logging.WARNING)
 
 
 #: The info entries training reads: success for the statistics and ADR, the rest for relabelling.
-#: Reading only these (not all 11) saves about 0.4 ms of TorchRL overhead per env step.
-TRAINING_INFO_KEYS = ("is_success", "object_pose", "floor_z", "wall_x")
+#: Reading only these (not all 12) saves about 0.4 ms of TorchRL overhead per env step.
+TRAINING_INFO_KEYS = ("is_success", "object_pose", "floor_z", "wall_x", "wall_penalty")
 
 
 def make_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any]) -> TransformedEnv:
@@ -34,6 +34,7 @@ def make_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any]) -> TransformedE
         "object_pose": Unbounded(shape=(7,), dtype=torch.float64),
         "floor_z": Unbounded(shape=(), dtype=torch.float64),
         "wall_x": Unbounded(shape=(), dtype=torch.float64),
+        "wall_penalty": Unbounded(shape=(), dtype=torch.bool),
     }
     base.set_info_dict_reader(default_info_dict_reader(list(TRAINING_INFO_KEYS), spec=specs))
     return TransformedEnv(base, DoubleToFloat())

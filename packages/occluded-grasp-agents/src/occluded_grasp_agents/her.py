@@ -15,17 +15,16 @@ from occluded_grasp_env.reward_torch import reward_terms_torch
 #: Where the relabelled reward finds the transition's geometry (TorchRL's GymEnv puts the env's
 #: info entries next to the observation once ``auto_register_info_dict()`` is called).
 ACHIEVED_GOAL_KEY = ("next", "achieved_goal")
-GEOMETRY_KEYS = (("next", "object_pose"), ("next", "floor_z"), ("next", "wall_x"))
+GEOMETRY_KEYS = (("next", "object_pose"), ("next", "floor_z"), ("next", "wall_x"), ("next", "wall_penalty"))
 
 
 def make_reward_fn(weights: RewardWeights) -> Callable[[TensorDictBase], torch.Tensor]:
     """The env's reward, recomputed from each relabelled transition's stored data."""
 
     def reward_fn(td: TensorDictBase) -> torch.Tensor:
-        object_pose, floor_z, wall_x = (td.get(key) for key in GEOMETRY_KEYS)
-        terms = reward_terms_torch(
-            td.get(ACHIEVED_GOAL_KEY), td.get("desired_goal"), object_pose, floor_z, wall_x, weights=weights
-        )
+        pose, floor_z, wall_x, wall_counts = (td.get(key) for key in GEOMETRY_KEYS)
+        achieved, desired = td.get(ACHIEVED_GOAL_KEY), td.get("desired_goal")
+        terms = reward_terms_torch(achieved, desired, pose, floor_z, wall_x, wall_counts, weights=weights)
         return terms["reward"].unsqueeze(-1)
 
     return reward_fn

@@ -74,6 +74,7 @@ KEEP_KEYS = (
     ("next", "object_pose"),
     ("next", "floor_z"),
     ("next", "wall_x"),
+    ("next", "wall_penalty"),
 )
 
 

@@ -28,7 +28,7 @@ from occluded_grasp_env.controllers import (
 from occluded_grasp_env.goals import OCCLUSION_TYPES, OcclusionType, goal_range_for, grasp_pose
 from occluded_grasp_env.physics import PRESETS
 from occluded_grasp_env.randomization import Randomization, Range, default_randomization
-from occluded_grasp_env.reward import RewardWeights, geometry_from_info, reward_terms
+from occluded_grasp_env.reward import WALL_PENALTY_BY_TYPE, RewardWeights, geometry_from_info, reward_terms
 from occluded_grasp_env.rotations import (
     FloatArray,
     axis_angle_quat,
@@ -104,7 +104,8 @@ class OccludedGraspEnv(GoalEnv):
 
     ``−(alpha1·d_pos + alpha2·d_rot) + P`` with the grip-site distance ``d_pos`` (m), the rotation
     angle ``d_rot`` (rad) and the occlusion penalty ``P = beta·mean_k min(0, z_k − floor,
-    wall − x_k)`` over six points of the goal gripper placed on the box. Always ≤ 0.
+    wall − x_k)`` over six points of the goal gripper placed on the box. Always ≤ 0. The wall
+    term applies where ``wall_penalty`` says (by default Side and None, not Ground: see below).
     ``compute_reward`` recomputes it in batch from the transition's ``info``.
 
     ## Starting State
@@ -135,7 +136,12 @@ class OccludedGraspEnv(GoalEnv):
     * ``object_size``: full extents ``(x, y, z)`` or per-axis ``(min, max)`` ranges.
       ``wall_gap``: metres or a ``(min, max)`` range. ``joint_noise``: std in rad.
       ``randomization``: a ``Randomization`` or a mapping of range overrides.
-    * ``alpha1``, ``alpha2``, ``beta``: reward weights. ``horizon``: step count after which
+    * ``alpha1``, ``alpha2``, ``beta``: reward weights. ``wall_penalty``: whether the penalty
+      charges goal-gripper points beyond the far wall; ``None`` (default) decides per occlusion
+      type as the original code did: off for ``"ground"`` (the paper's code, where a box tipped
+      up against the wall is grasped with one finger over the wall), on for ``"side"`` and
+      ``"none"`` (the DeepRob code, where the wall is the occlusion). ``info["wall_penalty"]``
+      carries it per transition. ``horizon``: step count after which
       ``lift_at_end=True`` runs :meth:`grasp_and_lift` and reports ``info["lift_success"]``.
     * ``render_mode``, ``camera`` (one of ``CAMERAS``), ``width``, ``height``.
 
@@ -167,6 +173,7 @@ class OccludedGraspEnv(GoalEnv):
         alpha1: float = 50.0,
         alpha2: float = 2.0,
         beta: float = 200.0,
+        wall_penalty: bool | None = None,
         horizon: int = 40,
         lift_at_end: bool = False,
         render_mode: str | None = None,
@@ -193,6 +200,10 @@ class OccludedGraspEnv(GoalEnv):
             raise ValueError(f"joint_noise={joint_noise!r} must be a finite number >= 0")
         if not (isinstance(horizon, int) and horizon >= 1):
             raise ValueError(f"horizon={horizon!r} must be a positive int")
+        if wall_penalty is not None and not isinstance(wall_penalty, (bool, np.bool_)):
+            raise ValueError(
+                f"wall_penalty={wall_penalty!r}; allowed: None (per occlusion type), True, False"
+            )
 
         self.occlusion = occlusion
         self.occlusion_types: tuple[OcclusionType, ...] = (
@@ -206,6 +217,7 @@ class OccludedGraspEnv(GoalEnv):
         self.horizon = horizon
         self.lift_at_end = bool(lift_at_end)
         self.weights = RewardWeights(alpha1=alpha1, alpha2=alpha2, beta=beta)
+        self.wall_penalty = None if wall_penalty is None else bool(wall_penalty)
         self.controller = OperationalSpaceController(
             controller,  # type: ignore[arg-type]
             osc_law,  # type: ignore[arg-type]
@@ -530,10 +542,19 @@ class OccludedGraspEnv(GoalEnv):
             self._episode["table_offset_x"] + BIN_INNER_HALF_X,
         )
 
+    def _wall_counts(self) -> bool:
+        """Whether this episode's penalty charges points beyond the far wall."""
+        if self.wall_penalty is not None:
+            return self.wall_penalty
+        return WALL_PENALTY_BY_TYPE[self._current_type]
+
     def _info(self, obs: Mapping[str, FloatArray], *, physics_error: bool) -> dict[str, Any]:
         floor_z, wall_x = self._geometry()
+        wall_counts = self._wall_counts()
         obj = self._object_pose()
-        terms = reward_terms(obs["achieved_goal"], obs["desired_goal"], obj, floor_z, wall_x, self.weights)
+        terms = reward_terms(
+            obs["achieved_goal"], obs["desired_goal"], obj, floor_z, wall_x, wall_counts, self.weights
+        )
         info: dict[str, Any] = {
             "is_success": np.bool_(terms["is_success"]),
             "pos_diff": np.float64(100.0 * terms["pos_diff"]),
@@ -543,6 +564,7 @@ class OccludedGraspEnv(GoalEnv):
             "object_pose": obj,
             "floor_z": np.float64(floor_z),
             "wall_x": np.float64(wall_x),
+            "wall_penalty": np.bool_(wall_counts),
             "object_size": self._object_size.copy(),
             "occlusion_type": np.int64(OCCLUSION_TYPES.index(self._current_type)),
             "physics_error": np.bool_(physics_error),
@@ -556,7 +578,8 @@ class OccludedGraspEnv(GoalEnv):
         """Reward of (relabelled) transitions, batched over any leading dimensions.
 
         ``info`` is the transitions' info: one dict, a dict of arrays, or a sequence of dicts.
-        The geometry (box pose, floor height, wall x) comes from it, never from the env's state.
+        The geometry (box pose, floor height, wall x, whether the wall counts) comes from it,
+        never from the env's state.
         """
         achieved = np.asarray(achieved_goal, dtype=np.float64)
         desired = np.asarray(desired_goal, dtype=np.float64)

@@ -2,9 +2,15 @@
 
 ``r = −(α1·d_pos + α2·d_rot) + P``: a dense pose term between the achieved and desired grasp
 (grip-site distance in metres, rotation angle in radians) and an occlusion penalty ``P ≤ 0`` that
-charges the *goal* gripper, placed on the box as it is now, for reaching below the bin floor or
-beyond the far wall. Everything is a function of the transition's own data (goal poses, box pose,
-floor height and wall position), so relabelled goals get the reward the env would have given.
+charges the *goal* gripper, placed on the box as it is now, for reaching below the bin floor and,
+where the transition's ``wall_penalty`` is set, beyond the far wall. Everything is a function of
+the transition's own data (goal poses, box pose, floor height, wall position and whether the wall
+counts), so relabelled goals get the reward the env would have given.
+
+The wall counts for the Side and None tasks (the DeepRob code's penalty) and not for Ground (the
+original paper's code): a box tipped up to stand against the wall sticks out above it, and the
+Ground grasp then straddles it with one finger over the wall, a real grasp that the wall term
+would charge as an intrusion (``docs/differences.md``).
 """
 
 from __future__ import annotations
@@ -39,8 +45,10 @@ MARKER_POINTS: Final = np.array(
         [-0.09, 0.0, 0.0],
     ]
 )
+#: Whether each occlusion type's penalty charges the far wall, when the env is not told.
+WALL_PENALTY_BY_TYPE: Final[Mapping[str, bool]] = {"ground": False, "side": True, "none": True}
 #: The keys of ``info`` that the reward reads.
-GEOMETRY_KEYS: Final = ("object_pose", "floor_z", "wall_x")
+GEOMETRY_KEYS: Final = ("object_pose", "floor_z", "wall_x", "wall_penalty")
 
 
 @dataclass(frozen=True)
@@ -74,9 +82,12 @@ def reward_terms(
     object_pose: ArrayLike,
     floor_z: ArrayLike,
     wall_x: ArrayLike,
+    wall_penalty: ArrayLike,
     weights: RewardWeights = DEFAULT_WEIGHTS,
 ) -> dict[str, FloatArray]:
     """Every reward term, batched; shapes broadcast over the leading dimensions.
+
+    ``wall_penalty`` (bool) says per transition whether points beyond ``wall_x`` are charged.
 
     Returns:
         ``reward``, ``pose_reward``, ``occlusion_penalty``, ``pos_diff`` (m), ``rot_diff`` (rad)
@@ -87,6 +98,7 @@ def reward_terms(
     obj = np.asarray(object_pose, dtype=np.float64)
     floor = np.asarray(floor_z, dtype=np.float64)
     wall = np.asarray(wall_x, dtype=np.float64)
+    wall_counts = np.asarray(wall_penalty, dtype=bool)
 
     pos_diff = np.linalg.norm(grip_site(desired) - grip_site(achieved), axis=-1)
     rot_diff = rotation_angle(quat_mul(desired[..., 3:7], quat_conj(achieved[..., 3:7])))
@@ -95,7 +107,7 @@ def reward_terms(
     hand_pos, hand_quat = compose_pose(obj[..., :3], obj[..., 3:7], desired[..., :3], desired[..., 3:7])
     points = hand_pos[..., None, :] + quat_rotate(hand_quat[..., None, :], MARKER_POINTS)
     below_floor = np.minimum(points[..., 2] - floor[..., None], 0.0)
-    beyond_wall = np.minimum(wall[..., None] - points[..., 0], 0.0)
+    beyond_wall = np.where(wall_counts[..., None], np.minimum(wall[..., None] - points[..., 0], 0.0), 0.0)
     penalty = weights.beta * np.mean(np.minimum(below_floor, beyond_wall), axis=-1)
 
     success = (penalty == 0.0) & (pos_diff < weights.success_distance) & (rot_diff < weights.success_angle)
@@ -110,7 +122,7 @@ def reward_terms(
 
 
 def geometry_from_info(info: Any, batch_shape: tuple[int, ...]) -> dict[str, FloatArray]:
-    """Read box pose, floor height and wall x from ``info``.
+    """Read box pose, floor height, wall x and whether the wall counts from ``info``.
 
     ``info`` may be one info dict, a dict of batched arrays, or a sequence (or numpy object
     array) of per-transition info dicts, as Stable-Baselines3's ``HerReplayBuffer`` passes it.
@@ -138,6 +150,7 @@ def geometry_from_info(info: Any, batch_shape: tuple[int, ...]) -> dict[str, Flo
             "object_pose": np.broadcast_to(arrays["object_pose"].reshape(*batch_shape, 7), (*batch_shape, 7)),
             "floor_z": arrays["floor_z"].reshape(batch_shape),
             "wall_x": arrays["wall_x"].reshape(batch_shape),
+            "wall_penalty": arrays["wall_penalty"].reshape(batch_shape).astype(bool),
         }
     except ValueError:
         raise ValueError(

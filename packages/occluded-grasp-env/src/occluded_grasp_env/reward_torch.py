@@ -41,6 +41,7 @@ def reward_terms_torch(
     object_pose: torch.Tensor,
     floor_z: torch.Tensor,
     wall_x: torch.Tensor,
+    wall_penalty: torch.Tensor,
     weights: RewardWeights = DEFAULT_WEIGHTS,
 ) -> dict[str, torch.Tensor]:
     """Same terms, shapes and meaning as the numpy version; computed in the inputs' dtype."""
@@ -60,6 +61,7 @@ def reward_terms_torch(
     points = hand_pos[..., None, :] + _quat_rotate(hand_quat[..., None, :], markers)
     below_floor = torch.clamp(points[..., 2] - floor_z[..., None], max=0.0)
     beyond_wall = torch.clamp(wall_x[..., None] - points[..., 0], max=0.0)
+    beyond_wall = torch.where(wall_penalty[..., None], beyond_wall, torch.zeros_like(beyond_wall))
     penalty = weights.beta * torch.minimum(below_floor, beyond_wall).mean(dim=-1)
     success = (penalty == 0.0) & (pos_diff < weights.success_distance) & (rot_diff < weights.success_angle)
     return {
