@@ -1,7 +1,7 @@
 """Project automation. Every session installs against constraints.txt in a fresh venv.
 
 python3 -m nox -s tests      # the test suite, against the three packages built as wheels
-python3 -m nox -s demo       # the main job: a rollout rendered to a video
+python3 -m nox -s demo       # the main job: both selectors with the pretrained policies, videos
 python3 -m nox -s lint typecheck docs
 python3 -m nox -s bench      # benchmarks (never in CI)
 """
@@ -104,10 +104,10 @@ def typecheck(session: nox.Session) -> None:
 
 @nox.session(python="3.11")
 def demo(session: nox.Session) -> None:
-    """The main job: roll out the env and write videos and a montage to out/demo."""
+    """The main job: both selectors over the pretrained policies on the three situations, to out/demo."""
     install_project(session)
     out = session.posargs[0] if session.posargs else str(ROOT / "out" / "demo")
-    session.run("python", str(ROOT / "scripts" / "demo.py"), "--out", out, env=ENV)
+    session.run("python", str(ROOT / "scripts" / "selector_demo.py"), "--out", out, env=ENV)
 
 
 @nox.session(python="3.11")

@@ -1,7 +1,7 @@
 """Both selectors over a Ground and a Side policy, on the three grasping situations.
 
-It becomes the README's main job once a Ground policy is shipped; until then pass your own Ground
-run (``--ground runs/ground/best_policy``); ``--side`` defaults to the pretrained Side policy.
+The README's main job (``nox -s demo``). ``--ground`` and ``--side`` default to the pretrained
+policies; pass a run's ``best_policy`` folder to try your own.
 
 For each selector (``size``: the box's size decides; ``qvalue``: the critics decide) and each
 scenario (ground-occluded, side-occluded, unoccluded box), it runs ``--episodes`` deterministic
@@ -13,7 +13,7 @@ episode of each scenario under the size selector, and writes, each file atomical
 * ``OUT/montage.png``: first, middle and last frame of each of those episodes;
 * ``OUT/results.json``: every summary and every episode.
 
-    python scripts/selector_demo.py --ground DIR [--side side] [--out out/selector-demo] [--episodes 10]
+    python scripts/selector_demo.py [--ground ground] [--side side] [--out out/selector-demo] [--episodes 10]
 """
 
 from __future__ import annotations

@@ -7,12 +7,18 @@ import pytest
 from occluded_grasp_agents import load_policy, pretrained_names
 from occluded_grasp_agents.evaluate import run_episodes
 
-#: The Ground policy is not shipped yet: no run has reached the success target (docs/results.md).
-SHIPPED = ("side",)
+SHIPPED = ("ground", "side")
 
 
-def test_the_side_policy_is_shipped() -> None:
+def test_the_ground_and_side_policies_are_shipped() -> None:
     assert set(SHIPPED) <= set(pretrained_names())
+
+
+def test_both_policies_run_in_one_env_layout() -> None:
+    """The selector runs either policy in the same env: same controller, observation and physics."""
+    ground, side = load_policy("ground"), load_policy("side")
+    assert ground.env_kwargs == side.env_kwargs == {}
+    assert ground.env_id == "OccludedGrasp-Ground-v0" and side.env_id == "OccludedGrasp-Side-v0"
 
 
 def test_the_side_policy_was_evaluated_on_the_unoccluded_task_too() -> None:

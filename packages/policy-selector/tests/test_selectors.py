@@ -149,3 +149,14 @@ def test_a_real_rollout_through_the_selector() -> None:
         done = truncated
     assert policy.chosen == "side"
     assert info["is_success"] and info["lift_success"]
+
+
+def test_from_pretrained_runs_the_ground_policy_on_a_ground_box() -> None:
+    """The shipped policies behind the size rule: one real Ground episode, grasped and lifted."""
+    from policy_selector.evaluate import run_scenario
+
+    policy = SelectorPolicy.from_pretrained("size")
+    assert sorted(policy.policies) == ["ground", "side"]
+    (episode,) = run_scenario(policy, "ground", 1, lift=True)
+    assert episode.chosen == episode.expected == "ground"
+    assert episode.success and episode.lift_success
