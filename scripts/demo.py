@@ -1,9 +1,9 @@
-"""The main job: roll out each occluded-grasping task and write videos, a montage and a table.
+"""Roll out each occluded-grasping task with a scripted controller: videos, a montage, a table.
 
-Until the trained policies land (see the docs' status), the rollouts use a scripted
-*reach-the-goal* controller: it drives the gripper straight to the goal grasp. That solves the
-unoccluded task and shows why the occluded ones need more than reaching: the goal grasp there
-intersects the bin floor or wall, so the gripper stops against it.
+The env-only rollout (the README's main job is ``scripts/selector_demo.py``, with the trained
+policies): a scripted *reach-the-goal* controller drives the gripper straight to the goal grasp.
+That solves the unoccluded task and shows why the occluded ones need more than reaching: the
+goal grasp there intersects the bin floor or wall, so the gripper stops against it.
 
     python scripts/demo.py --out out/demo [--episodes 1] [--camera sideview]
 """
