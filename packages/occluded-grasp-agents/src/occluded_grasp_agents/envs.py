@@ -14,6 +14,7 @@ from torchrl.envs.libs.gym import default_info_dict_reader
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_env import OccludedGraspEnv, Randomization
+from occluded_grasp_env.reward import GEOMETRY_KEYS
 
 # TorchRL logs an INFO line per env about inferring info specs from a dummy rollout.
 logging.getLogger("torchrl").setLevel(logging.WARNING)
@@ -21,7 +22,7 @@ logging.getLogger("torchrl").setLevel(logging.WARNING)
 
 #: The info entries training reads: success for the statistics and ADR, the rest for relabelling.
 #: Reading only these (not all 12) saves about 0.4 ms of TorchRL overhead per env step.
-TRAINING_INFO_KEYS = ("is_success", "object_pose", "floor_z", "wall_x", "wall_penalty")
+TRAINING_INFO_KEYS = ("is_success", *GEOMETRY_KEYS)
 
 
 def make_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any]) -> TransformedEnv:

@@ -9,13 +9,14 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.data import HERReplayBuffer, LazyTensorStorage
 
+from occluded_grasp_env.reward import GEOMETRY_KEYS as INFO_GEOMETRY_KEYS
 from occluded_grasp_env.reward import RewardWeights
 from occluded_grasp_env.reward_torch import reward_terms_torch
 
 #: Where the relabelled reward finds the transition's geometry (TorchRL's GymEnv puts the env's
 #: info entries next to the observation once ``auto_register_info_dict()`` is called).
 ACHIEVED_GOAL_KEY = ("next", "achieved_goal")
-GEOMETRY_KEYS = (("next", "object_pose"), ("next", "floor_z"), ("next", "wall_x"), ("next", "wall_penalty"))
+GEOMETRY_KEYS = tuple(("next", key) for key in INFO_GEOMETRY_KEYS)
 
 
 def make_reward_fn(weights: RewardWeights) -> Callable[[TensorDictBase], torch.Tensor]:

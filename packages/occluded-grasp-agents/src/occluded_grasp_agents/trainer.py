@@ -32,7 +32,7 @@ from occluded_grasp_agents.checkpoint import save_policy_checkpoint
 from occluded_grasp_agents.config import TrainConfig
 from occluded_grasp_agents.envs import make_training_env, set_ranges
 from occluded_grasp_agents.evaluate import run_episodes, summarize
-from occluded_grasp_agents.her import make_replay_buffer
+from occluded_grasp_agents.her import GEOMETRY_KEYS, make_replay_buffer
 from occluded_grasp_agents.io import (
     flatten_state,
     load_tensors,
@@ -71,10 +71,7 @@ KEEP_KEYS = (
     ("next", "terminated"),
     ("next", "truncated"),
     ("next", "is_success"),
-    ("next", "object_pose"),
-    ("next", "floor_z"),
-    ("next", "wall_x"),
-    ("next", "wall_penalty"),
+    *GEOMETRY_KEYS,
 )
 
 
