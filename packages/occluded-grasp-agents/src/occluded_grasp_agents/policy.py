@@ -47,13 +47,19 @@ class LoadedPolicy:
         self.actor = make_actor(self.spec)
         load_state_checked(self.actor, checkpoint.actor_state, self.folder / "actor.safetensors")
         self.critics = [make_critic(self.spec) for _ in range(2)]
+        self.load_critics(checkpoint.critic_state, self.folder / CRITIC_FILE)
+        self.actor.eval()
+
+    def load_critics(self, critic_state: Mapping[str, torch.Tensor], source: Path) -> None:
+        """Replace both critics' weights (``q0.*``/``q1.*`` entries), e.g. with re-fitted ones.
+
+        ``source`` names where the weights came from, for the error a mismatch raises.
+        """
         for i, critic in enumerate(self.critics):
-            state = {
-                k[len(f"q{i}.") :]: v for k, v in checkpoint.critic_state.items() if k.startswith(f"q{i}.")
-            }
-            load_state_checked(critic, state, self.folder / CRITIC_FILE)
-        for module in (self.actor, *self.critics):
-            module.eval()
+            prefix = f"q{i}."
+            state = {k[len(prefix) :]: v for k, v in critic_state.items() if k.startswith(prefix)}
+            load_state_checked(critic, state, source)
+            critic.eval()
 
     def reset(self, info: Mapping[str, Any] | None = None) -> None:
         """Nothing to reset: the policy is memoryless (part of the selector's Policy protocol)."""

@@ -1,4 +1,4 @@
-"""``policy-selector evaluate``: a selector over the pretrained (or given) policies, per scenario."""
+"""``policy-selector evaluate|calibrate``: run a selector per scenario; re-fit critics for it."""
 
 from __future__ import annotations
 
@@ -46,17 +46,56 @@ def main(argv: list[str] | None = None) -> int:
     )
     evaluate.add_argument("--video", type=Path, metavar="DIR", help="write DIR/<scenario>.mp4")
     evaluate.add_argument("--json", type=Path, metavar="FILE", help="write summaries and every episode here")
+    evaluate.add_argument(
+        "--calibration",
+        default="auto",
+        metavar="DIR|auto|none",
+        help="critics to use: a `calibrate` output folder; 'none' for the trained critics; 'auto' for "
+        "the shipped calibration when both policies are the pretrained ones, else the trained critics",
+    )
+    calibrate = commands.add_parser(
+        "calibrate",
+        help="re-fit each policy's critics on every scenario (for the Q-value rule)",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    from policy_selector.calibration import CALIBRATION_SCENARIOS, CALIBRATION_SEED_BASE
+
+    calibrate.add_argument("--out", type=Path, required=True, help="write OUT/<policy>/ here")
+    calibrate.add_argument("--ground", default="ground", help="ground policy: folder or pretrained name")
+    calibrate.add_argument("--side", default="side", help="top-grasp policy: folder or pretrained name")
+    calibrate.add_argument(
+        "--scenario",
+        nargs="+",
+        choices=[s for s in SCENARIOS if s != "mixed"],
+        default=list(CALIBRATION_SCENARIOS),
+        help="scenarios whose rollouts the critics are fitted on",
+    )
+    calibrate.add_argument(
+        "--episodes",
+        type=int,
+        default=100,
+        help=f"rollouts per policy and scenario (seeds {CALIBRATION_SEED_BASE} + i)",
+    )
+    calibrate.add_argument("--updates", type=int, default=20_000, help="critic gradient steps per policy")
+    calibrate.add_argument("--seed", type=int, default=0, help="torch seed of the fit")
+    calibrate.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     args = parser.parse_args(argv)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    if args.command == "calibrate":
+        return _calibrate(calibrate, args)
     if args.episodes < 1:
         evaluate.error(f"--episodes {args.episodes}: must be >= 1")
     if not isinstance(args.env_kwargs, dict):
         evaluate.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
-    os.environ.setdefault("MUJOCO_GL", "egl")
     from policy_selector.evaluate import format_table, run_scenario, summarize_scenario
     from policy_selector.selector_policy import SelectorPolicy
 
     try:
-        policy = SelectorPolicy.from_checkpoints(args.selector, {"ground": args.ground, "side": args.side})
+        calibration = _calibration_folder(args.calibration, args.ground, args.side)
+        print(f"critics: {calibration if calibration is not None else 'as trained'}")
+        policy = SelectorPolicy.from_checkpoints(
+            args.selector, {"ground": args.ground, "side": args.side}, calibration=calibration
+        )
         summaries, episodes = [], {}
         for scenario in args.scenario:
             video = args.video / f"{scenario}.mp4" if args.video is not None else None
@@ -74,10 +113,50 @@ def main(argv: list[str] | None = None) -> int:
         payload: dict[str, Any] = {
             "selector": args.selector,
             "policies": {"ground": str(args.ground), "side": str(args.side)},
+            "calibration": str(calibration) if calibration is not None else None,
             "env_kwargs": args.env_kwargs,
             "lift": args.lift,
             "summaries": [s.to_json() for s in summaries],
             "episodes": episodes,
         }
         write_json(args.json, payload)
+    return 0
+
+
+def _calibration_folder(value: str, ground: str, side: str) -> Path | None:
+    from policy_selector.calibration import shipped_calibration
+
+    if value == "none":
+        return None
+    if value == "auto":
+        return shipped_calibration() if (ground, side) == ("ground", "side") else None
+    folder = Path(value)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"--calibration {value}: not a folder (nor 'auto' or 'none')")
+    return folder
+
+
+def _calibrate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    if args.episodes < 1:
+        parser.error(f"--episodes {args.episodes}: must be >= 1")
+    import torch
+
+    from occluded_grasp_agents import load_policy
+    from occluded_grasp_agents.fqe import FQEConfig
+    from policy_selector.calibration import calibrate, save_calibration
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    try:
+        config = FQEConfig(updates=args.updates, seed=args.seed)
+        policies = {"ground": load_policy(args.ground), "side": load_policy(args.side)}
+        records = calibrate(
+            policies, scenarios=args.scenario, episodes=args.episodes, config=config, log=print
+        )
+    except (FileNotFoundError, ValueError) as err:
+        parser.error(str(err))
+    for record in records.values():
+        record["sources"] = {"ground": str(args.ground), "side": str(args.side)}
+    save_calibration(args.out, records)
+    print(f"wrote {', '.join(str(args.out / name) for name in records)}")
     return 0

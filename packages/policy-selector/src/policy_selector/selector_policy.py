@@ -70,9 +70,15 @@ class SelectorPolicy:
         return self.policies[name].q_value(observation, action)
 
     @classmethod
-    def from_pretrained(cls, selector: str) -> SelectorPolicy:
-        """Over the pretrained ``ground`` and ``side`` policies of occluded-grasp-agents."""
+    def from_pretrained(cls, selector: str, *, calibrated: bool = True) -> SelectorPolicy:
+        """Over the pretrained ``ground`` and ``side`` policies of occluded-grasp-agents.
+
+        With ``calibrated`` (the default), their critics are the shipped re-fit on all three
+        scenarios (``policy_selector.calibration``), which the Q-value rule needs; the actions
+        are the same either way.
+        """
         from occluded_grasp_agents import pretrained_names
+        from policy_selector.calibration import shipped_calibration
 
         missing = [n for n in ("ground", "side") if n not in pretrained_names()]
         if missing:
@@ -80,14 +86,28 @@ class SelectorPolicy:
                 f"pretrained policies {missing} are not shipped with this occluded-grasp-agents; "
                 f"available: {pretrained_names()}"
             )
-        return cls.from_checkpoints(selector, {"ground": "ground", "side": "side"})
+        return cls.from_checkpoints(
+            selector,
+            {"ground": "ground", "side": "side"},
+            calibration=shipped_calibration() if calibrated else None,
+        )
 
     @classmethod
-    def from_checkpoints(cls, selector: str, sources: Mapping[str, str | Path]) -> SelectorPolicy:
-        """Over ``load_policy(source)`` for each name (a checkpoint folder or a pretrained name)."""
-        from occluded_grasp_agents import load_policy
+    def from_checkpoints(
+        cls, selector: str, sources: Mapping[str, str | Path], *, calibration: Path | None = None
+    ) -> SelectorPolicy:
+        """Over ``load_policy(source)`` for each name (a checkpoint folder or a pretrained name).
 
-        return cls({name: load_policy(source) for name, source in sources.items()}, make_selector(selector))
+        ``calibration``: a folder written by ``policy-selector calibrate`` whose critics replace
+        the trained ones (checked to belong to the same actors).
+        """
+        from occluded_grasp_agents import load_policy
+        from policy_selector.calibration import apply_calibration
+
+        policies = {name: load_policy(source) for name, source in sources.items()}
+        if calibration is not None:
+            apply_calibration(policies, calibration)
+        return cls(policies, make_selector(selector))
 
 
 def make_selector(name: str) -> Selector:

@@ -1,0 +1,184 @@
+"""Critics calibrated for comparison: each policy's critics re-fitted on every scenario.
+
+The Q-value selector compares ``Q_k(o, π_k(o))`` across policies, but each pretrained critic was
+trained on its own task only and is optimistic on the others' (docs/results.md, "Policy
+selection"). ``calibrate`` rolls every candidate out on every scenario and re-fits its critics
+by fitted Q evaluation (``occluded_grasp_agents.fqe``); the result is saved per policy as
+``<folder>/<name>/critic.safetensors`` with a ``calibration.json`` that names the actor it
+evaluates (by SHA-256), so a calibration cannot be applied to another policy by mistake.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Final, cast
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+
+from occluded_grasp_agents import LoadedPolicy
+from occluded_grasp_agents.fqe import FQEConfig, collect_rollouts, discounted_returns, fit_critics
+from occluded_grasp_agents.io import (
+    load_tensors,
+    read_json,
+    save_tensors,
+    sha256,
+    write_folder_atomically,
+    write_json,
+)
+
+#: Calibration rollouts use reset seeds from here on, apart from training and evaluation seeds.
+CALIBRATION_SEED_BASE: Final = 3_000_000
+#: The scenarios a calibration covers by default: every occlusion type the selector faces.
+CALIBRATION_SCENARIOS: Final = ("ground", "side", "none")
+CRITIC_FILE: Final = "critic.safetensors"
+CALIBRATION_FILE: Final = "calibration.json"
+#: The calibration shipped for the pretrained ``ground`` and ``side`` policies.
+SHIPPED_DIR: Final = "calibration"
+ACTOR_FILE: Final = "actor.safetensors"
+
+
+@dataclass(frozen=True)
+class ScenarioValues:
+    """First-step values of one policy on one scenario: what the selector compares."""
+
+    scenario: str
+    episodes: int
+    #: mean min(Q1, Q2) at the first step, before and after the re-fit.
+    q_trained: float
+    q_calibrated: float
+    #: mean discounted return of the 40 steps actually taken (no bootstrap beyond them).
+    return_40_steps: float
+    final_reward: float
+
+
+def calibrate(
+    policies: Mapping[str, LoadedPolicy],
+    *,
+    scenarios: Sequence[str] = CALIBRATION_SCENARIOS,
+    episodes: int = 100,
+    seed_base: int = CALIBRATION_SEED_BASE,
+    config: FQEConfig | None = None,
+    log: Any = None,
+) -> dict[str, dict[str, Any]]:
+    """Re-fit every policy's critics on all ``scenarios``; load them and describe each fit.
+
+    Returns, per policy name, the JSON-ready record that ``save_calibration`` writes. The
+    policies' critics are replaced in place.
+    """
+    from policy_selector.evaluate import SCENARIOS
+
+    unknown = [s for s in scenarios if s not in SCENARIOS]
+    if unknown:
+        raise ValueError(f"scenarios {unknown} unknown; allowed: {list(SCENARIOS)}")
+    if not scenarios:
+        raise ValueError("calibrate needs at least one scenario")
+    config = config or FQEConfig()
+    records: dict[str, dict[str, Any]] = {}
+    for name, policy in policies.items():
+        rollouts = {
+            scenario: collect_rollouts(policy, SCENARIOS[scenario], episodes, seed_base=seed_base)
+            for scenario in scenarios
+        }
+        before = {s: first_step_q(policy, d) for s, d in rollouts.items()}
+        transitions = cast(TensorDictBase, torch.cat(list(rollouts.values())))  # TensorDict's cat
+        fit = fit_critics(policy, transitions, config)
+        policy.load_critics(fit.critic_state, Path(f"<calibration of {name}>"))
+        values = []
+        for scenario, data in rollouts.items():
+            first = data["step"] == 0
+            last = data["next", "done"].reshape(-1)
+            values.append(
+                ScenarioValues(
+                    scenario=scenario,
+                    episodes=episodes,
+                    q_trained=before[scenario],
+                    q_calibrated=first_step_q(policy, data),
+                    return_40_steps=float(discounted_returns(data, fit.gamma)[first].mean()),
+                    final_reward=float(data["next", "reward"].reshape(-1)[last].mean()),
+                )
+            )
+        records[name] = {
+            "policy": name,
+            "env_id": policy.env_id,
+            "actor_sha256": policy.manifest["files"][ACTOR_FILE],
+            "scenarios": list(scenarios),
+            "episodes_per_scenario": episodes,
+            "seed_base": seed_base,
+            "fqe": {**config.to_json(), "gamma": fit.gamma},
+            "loss_trace": fit.loss_trace,
+            "first_step_values": [v.__dict__ for v in values],
+            "critic_state": fit.critic_state,
+        }
+        if log is not None:
+            log(format_values(name, values))
+    return records
+
+
+def first_step_q(policy: LoadedPolicy, transitions: TensorDictBase) -> float:
+    """Mean ``q_value`` of the episodes' first observations and the actions taken there."""
+    first = transitions[transitions["step"] == 0]
+    values = [
+        policy.q_value(
+            {"observation": row["observation"].numpy(), "desired_goal": row["desired_goal"].numpy()},
+            row["action"].numpy(),
+        )
+        for row in first.unbind(0)
+    ]
+    return float(np.mean(values))
+
+
+def format_values(name: str, values: Sequence[ScenarioValues]) -> str:
+    lines = [f"{name}: first-step Q (trained -> calibrated), 40-step discounted return, final reward"]
+    for v in values:
+        lines.append(
+            f"  on {v.scenario:<6} {v.q_trained:9.1f} -> {v.q_calibrated:9.1f}   "
+            f"{v.return_40_steps:9.1f}   {v.final_reward:7.2f}"
+        )
+    return "\n".join(lines)
+
+
+def save_calibration(folder: Path, records: Mapping[str, Mapping[str, Any]]) -> None:
+    """``folder/<name>/`` per policy: the critics and their description, each folder atomically."""
+    for name, record in records.items():
+        meta = {k: v for k, v in record.items() if k != "critic_state"}
+
+        def fill(tmp: Path, state: Any = record["critic_state"], meta: Any = meta) -> None:
+            save_tensors(tmp / CRITIC_FILE, state)
+            write_json(tmp / CALIBRATION_FILE, {**meta, "critic_sha256": sha256(tmp / CRITIC_FILE)})
+
+        folder.mkdir(parents=True, exist_ok=True)
+        write_folder_atomically(folder / name, fill)
+
+
+def apply_calibration(policies: Mapping[str, LoadedPolicy], folder: Path) -> None:
+    """Load ``folder/<name>/``'s critics into each policy, after checking they belong to it."""
+    for name, policy in policies.items():
+        source = folder / name
+        meta_path = source / CALIBRATION_FILE
+        if not meta_path.is_file():
+            found = sorted(p.name for p in folder.iterdir() if p.is_dir()) if folder.is_dir() else []
+            raise FileNotFoundError(f"{meta_path}: no calibration for policy {name!r} (found: {found})")
+        meta = read_json(meta_path)
+        actor = policy.manifest["files"][ACTOR_FILE]
+        if meta["actor_sha256"] != actor:
+            raise ValueError(
+                f"{source}: calibrated for the actor {meta['actor_sha256'][:12]}…, but policy {name!r} "
+                f"has actor {actor[:12]}…; run `policy-selector calibrate` for these policies"
+            )
+        critic_path = source / CRITIC_FILE
+        if sha256(critic_path) != meta["critic_sha256"]:
+            raise ValueError(
+                f"{critic_path}: SHA-256 differs from {CALIBRATION_FILE} (truncated or replaced)"
+            )
+        policy.load_critics(load_tensors(critic_path), critic_path)
+
+
+def shipped_calibration() -> Path:
+    """The folder of the calibration shipped for the pretrained policies."""
+    root = resources.files("policy_selector") / SHIPPED_DIR
+    return Path(str(root))
