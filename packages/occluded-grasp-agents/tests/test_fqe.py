@@ -25,10 +25,7 @@ SHORT = {"max_episode_steps": 5}  # gymnasium.make's time limit
 def _q(policy, td: TensorDict) -> np.ndarray:  # type: ignore[no-untyped-def]
     rows = td.unbind(0)
     return np.array(
-        [
-            policy.q_value({k: r[k].numpy() for k in OBSERVATION_KEYS}, r["action"].numpy())
-            for r in rows
-        ]
+        [policy.q_value({k: r[k].numpy() for k in OBSERVATION_KEYS}, r["action"].numpy()) for r in rows]
     )
 
 

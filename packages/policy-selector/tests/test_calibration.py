@@ -68,7 +68,7 @@ def test_applied_calibration_changes_the_critics_and_not_the_actions(calibration
 def test_a_calibration_for_another_actor_is_refused(calibration: Path, tmp_path: Path) -> None:
     swapped = tmp_path / "swapped"
     shutil.copytree(calibration / "side", swapped / "ground")
-    with pytest.raises(ValueError, match="calibrated for the actor .* but policy 'ground' has actor"):
+    with pytest.raises(ValueError, match=r"calibrated for the actor .* but policy 'ground' has actor"):
         apply_calibration({"ground": load_policy("ground")}, swapped)
 
 
@@ -81,7 +81,8 @@ def test_a_replaced_critic_file_is_refused(calibration: Path, tmp_path: Path) ->
 
 
 def test_a_missing_calibration_names_what_is_there(calibration: Path) -> None:
-    with pytest.raises(FileNotFoundError, match=r"no calibration for policy 'top' \(found: \['ground', 'side'\]\)"):
+    message = r"no calibration for policy 'top' \(found: \['ground', 'side'\]\)"
+    with pytest.raises(FileNotFoundError, match=message):
         apply_calibration({"top": load_policy("side")}, calibration)
 
 

@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         calibration = _calibration_folder(args.calibration, args.ground, args.side)
-        print(f"critics: {calibration if calibration is not None else 'as trained'}")
+        print(f"critics: {_describe(calibration)}")
         policy = SelectorPolicy.from_checkpoints(
             args.selector, {"ground": args.ground, "side": args.side}, calibration=calibration
         )
@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         payload: dict[str, Any] = {
             "selector": args.selector,
             "policies": {"ground": str(args.ground), "side": str(args.side)},
-            "calibration": str(calibration) if calibration is not None else None,
+            "calibration": _describe(calibration),
             "env_kwargs": args.env_kwargs,
             "lift": args.lift,
             "summaries": [s.to_json() for s in summaries],
@@ -134,6 +134,15 @@ def _calibration_folder(value: str, ground: str, side: str) -> Path | None:
     if not folder.is_dir():
         raise FileNotFoundError(f"--calibration {value}: not a folder (nor 'auto' or 'none')")
     return folder
+
+
+def _describe(calibration: Path | None) -> str:
+    """How the critics were chosen, for the table and the JSON (no machine-specific path)."""
+    from policy_selector.calibration import shipped_calibration
+
+    if calibration is None:
+        return "as trained"
+    return "shipped" if calibration == shipped_calibration() else str(calibration)
 
 
 def _calibrate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
