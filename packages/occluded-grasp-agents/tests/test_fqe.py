@@ -75,7 +75,7 @@ def test_fit_reaches_the_td_fixed_point_of_the_fixed_actor() -> None:
         for key in OBSERVATION_KEYS:
             data["next", key][last] = data[key][first]
     before = _q(policy, data)
-    result = fit_critics(policy, data, FQEConfig(updates=1500, batch_size=10, lr=1e-3, tau=1.0, gamma=0.5))
+    result = fit_critics(policy, data, FQEConfig(updates=2500, batch_size=10, lr=1e-3, tau=0.5, gamma=0.5))
     assert result.gamma == 0.5
     assert len(result.loss_trace) == 20 and result.loss_trace[-1] < 1e-3 * result.loss_trace[0]
     policy.load_critics(result.critic_state, Path("fit"))
