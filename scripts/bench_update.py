@@ -1,0 +1,81 @@
+"""Milliseconds per SAC update, as shipped and with the speed-ups TorchRL and torch offer.
+
+Fills a buffer with 400 warm-up steps of the Ground env, then times ``Trainer.update`` on
+pre-drawn batches for each variant in turn (each applied on top of the previous ones):
+
+- ``base``: the shipped loss and optimizers;
+- ``foreach``: Adam's multi-tensor (``foreach``) implementation;
+- ``novmap``: ``SACLoss`` with ``deactivate_vmap=True`` (a loop over the twin critics);
+- ``compile``: ``torch.compile`` of the loss module (the compilation time is printed too).
+
+    python scripts/bench_update.py [--threads 1] [--updates 300] [--variants base foreach novmap compile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+import occluded_grasp_env  # noqa: F401  (registers the ids)
+from occluded_grasp_agents.config import TrainConfig
+from occluded_grasp_agents.trainer import Trainer
+
+VARIANTS = ("base", "foreach", "novmap", "compile")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--updates", type=int, default=300)
+    parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
+    args = parser.parse_args()
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    with tempfile.TemporaryDirectory() as tmp:
+        config = TrainConfig(
+            env_id="OccludedGrasp-Ground-v0",
+            total_steps=400,
+            warmup_steps=400,
+            eval_interval=0,
+            eval_episodes=1,
+            checkpoint_minutes=1e6,
+            progress=False,
+            threads=args.threads,
+            buffer_size=1000,
+        )
+        trainer = Trainer(config, Path(tmp) / "run")
+        trainer.run()
+        batches = [trainer.buffer.sample() for _ in range(50)]
+
+        def ms_per_update() -> float:
+            for i in range(20):  # warm-up
+                trainer.update(batches[i % len(batches)])
+            start = time.perf_counter()
+            for i in range(args.updates):
+                trainer.update(batches[i % len(batches)])
+            return float((time.perf_counter() - start) / args.updates * 1e3)
+
+        for variant in args.variants:
+            if variant == "foreach":
+                for optim in (trainer.optim_actor, trainer.optim_critic, trainer.optim_alpha):
+                    for group in optim.param_groups:
+                        group["foreach"] = True
+            elif variant == "novmap":
+                trainer.loss.deactivate_vmap = True
+                trainer.loss._make_vmap()
+            elif variant == "compile":
+                trainer.loss = torch.compile(trainer.loss)  # type: ignore[assignment]
+                start = time.perf_counter()
+                trainer.update(batches[0])
+                print(f"compile: {time.perf_counter() - start:.1f} s for the first update")
+            print(f"{variant:8s} {ms_per_update():6.2f} ms per update ({args.threads} threads)", flush=True)
+
+
+if __name__ == "__main__":
+    main()
