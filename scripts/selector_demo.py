@@ -46,6 +46,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--side", default="side", help="top-grasp policy: checkpoint folder or pretrained name"
     )
+    parser.add_argument(
+        "--calibration",
+        default="auto",
+        metavar="DIR|auto|none",
+        help="critics for the Q-value rule: a `policy-selector calibrate` folder; 'none' for the "
+        "trained critics; 'auto' (default) for the shipped calibration when both policies are the "
+        "pretrained ones",
+    )
     add_video_arguments(parser)
     args = parser.parse_args(argv)
     if args.episodes < 1:
@@ -54,16 +62,28 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     from occluded_grasp_agents.io import write_json
     from policy_selector import SelectorPolicy
+    from policy_selector.calibration import describe_calibration, resolve_calibration
     from policy_selector.evaluate import format_table, run_scenario, summarize_scenario
+
+    sources = {"ground": args.ground, "side": args.side}
+    try:
+        calibration = resolve_calibration(args.calibration, sources)
+    except FileNotFoundError as err:
+        parser.error(str(err))
+    print(f"critics for the Q-value rule: {describe_calibration(calibration)}")
 
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    payload: dict[str, Any] = {"policies": {"ground": args.ground, "side": args.side}, "selectors": {}}
+    payload: dict[str, Any] = {
+        "policies": sources,
+        "calibration": describe_calibration(calibration),
+        "selectors": {},
+    }
     stills: list[np.ndarray] = []
     for selector in SELECTORS:
         try:
-            policy = SelectorPolicy.from_checkpoints(selector, {"ground": args.ground, "side": args.side})
-        except FileNotFoundError as err:
+            policy = SelectorPolicy.from_checkpoints(selector, sources, calibration=calibration)
+        except (FileNotFoundError, ValueError) as err:
             parser.error(str(err))
         summaries, episodes = [], {}
         for scenario in SCENARIOS:

@@ -182,3 +182,37 @@ def shipped_calibration() -> Path:
     """The folder of the calibration shipped for the pretrained policies."""
     root = resources.files("policy_selector") / SHIPPED_DIR
     return Path(str(root))
+
+
+#: What ``resolve_calibration`` accepts besides a folder.
+CALIBRATION_CHOICES: Final = ("auto", "none")
+
+
+def resolve_calibration(value: str, sources: Mapping[str, str | Path]) -> Path | None:
+    """The calibration folder that ``value`` names for policies loaded from ``sources``.
+
+    ``"none"``: the trained critics. ``"auto"``: the shipped calibration when the sources are
+    exactly the pretrained ``ground`` and ``side`` policies (the only ones it fits), else the
+    trained critics. Anything else must be a folder written by ``policy-selector calibrate``.
+    """
+    if value == "none":
+        return None
+    if value == "auto":
+        pretrained = {name: str(source) for name, source in sources.items()} == {
+            "ground": "ground",
+            "side": "side",
+        }
+        return shipped_calibration() if pretrained else None
+    folder = Path(value)
+    if not folder.is_dir():
+        raise FileNotFoundError(
+            f"--calibration {value}: not a folder (nor {' or '.join(map(repr, CALIBRATION_CHOICES))})"
+        )
+    return folder
+
+
+def describe_calibration(folder: Path | None) -> str:
+    """How the critics were chosen, for tables and JSON (no machine-specific path)."""
+    if folder is None:
+        return "as trained"
+    return "shipped" if folder == shipped_calibration() else str(folder)

@@ -87,15 +87,15 @@ def main(argv: list[str] | None = None) -> int:
         evaluate.error(f"--episodes {args.episodes}: must be >= 1")
     if not isinstance(args.env_kwargs, dict):
         evaluate.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    from policy_selector.calibration import describe_calibration, resolve_calibration
     from policy_selector.evaluate import format_table, run_scenario, summarize_scenario
     from policy_selector.selector_policy import SelectorPolicy
 
     try:
-        calibration = _calibration_folder(args.calibration, args.ground, args.side)
-        print(f"critics: {_describe(calibration)}")
-        policy = SelectorPolicy.from_checkpoints(
-            args.selector, {"ground": args.ground, "side": args.side}, calibration=calibration
-        )
+        sources = {"ground": args.ground, "side": args.side}
+        calibration = resolve_calibration(args.calibration, sources)
+        print(f"critics: {describe_calibration(calibration)}")
+        policy = SelectorPolicy.from_checkpoints(args.selector, sources, calibration=calibration)
         summaries, episodes = [], {}
         for scenario in args.scenario:
             video = args.video / f"{scenario}.mp4" if args.video is not None else None
@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         payload: dict[str, Any] = {
             "selector": args.selector,
             "policies": {"ground": str(args.ground), "side": str(args.side)},
-            "calibration": _describe(calibration),
+            "calibration": describe_calibration(calibration),
             "env_kwargs": args.env_kwargs,
             "lift": args.lift,
             "summaries": [s.to_json() for s in summaries],
@@ -121,28 +121,6 @@ def main(argv: list[str] | None = None) -> int:
         }
         write_json(args.json, payload)
     return 0
-
-
-def _calibration_folder(value: str, ground: str, side: str) -> Path | None:
-    from policy_selector.calibration import shipped_calibration
-
-    if value == "none":
-        return None
-    if value == "auto":
-        return shipped_calibration() if (ground, side) == ("ground", "side") else None
-    folder = Path(value)
-    if not folder.is_dir():
-        raise FileNotFoundError(f"--calibration {value}: not a folder (nor 'auto' or 'none')")
-    return folder
-
-
-def _describe(calibration: Path | None) -> str:
-    """How the critics were chosen, for the table and the JSON (no machine-specific path)."""
-    from policy_selector.calibration import shipped_calibration
-
-    if calibration is None:
-        return "as trained"
-    return "shipped" if calibration == shipped_calibration() else str(calibration)
 
 
 def _calibrate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
