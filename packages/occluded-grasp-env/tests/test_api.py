@@ -137,6 +137,28 @@ def test_offscreen_render_modes(mode: str, camera: str) -> None:
     env.close()
 
 
+def test_rendering_does_not_change_the_simulation() -> None:
+    """A rendered episode is the unrendered one: render() draws a copy of the state."""
+
+    def rollout(**kwargs: object) -> tuple[list[float], np.ndarray]:
+        env = make("OccludedGrasp-Side-v0", **kwargs)
+        env.reset(seed=3)
+        rewards = []
+        for _ in range(15):
+            _, reward, *_ = env.step(np.full(6, 0.6))
+            rewards.append(float(reward))
+            if kwargs:
+                assert env.render().shape == (32, 32, 3)
+        qpos = env.unwrapped.data.qpos.copy()
+        env.close()
+        return rewards, qpos
+
+    plain_rewards, plain_qpos = rollout()
+    drawn_rewards, drawn_qpos = rollout(render_mode="rgb_array", width=32, height=32)
+    assert drawn_rewards == plain_rewards
+    np.testing.assert_array_equal(drawn_qpos, plain_qpos)
+
+
 def test_render_without_mode_explains() -> None:
     env = make()
     env.reset(seed=0)

@@ -238,6 +238,7 @@ class OccludedGraspEnv(GoalEnv):
         self.ids: SceneIds | None = None
         self._object_size = np.zeros(3)
         self._renderer: Any = None
+        self._render_data: mujoco.MjData | None = None
         self._episode: dict[str, float] = {}
         self._current_type: OcclusionType = self.occlusion_types[0]
         self._goal = np.zeros(7)
@@ -609,10 +610,14 @@ class OccludedGraspEnv(GoalEnv):
         if self._renderer is None:
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
+            self._render_data = mujoco.MjData(model)
             self._renderer = MujocoRenderer(
-                model, data, width=self.width, height=self.height, camera_name=self.camera
+                model, self._render_data, width=self.width, height=self.height, camera_name=self.camera
             )
-        mujoco.mj_forward(model, data)
+        # Draw a forwarded copy: mj_forward on the live data would refresh the quantities the
+        # controller reads between steps, and a rendered episode would drift from an unrendered one.
+        mujoco.mj_copyData(self._render_data, model, data)
+        mujoco.mj_forward(model, self._render_data)
         return self._renderer.render(self.render_mode)
 
     def close(self) -> None:
@@ -623,6 +628,7 @@ class OccludedGraspEnv(GoalEnv):
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None
+        state["_render_data"] = None
         return state
 
 
