@@ -10,8 +10,8 @@ evaluates (by SHA-256), so a calibration cannot be applied to another policy by 
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any, Final, cast
@@ -63,12 +63,12 @@ def calibrate(
     episodes: int = 100,
     seed_base: int = CALIBRATION_SEED_BASE,
     config: FQEConfig | None = None,
-    log: Any = None,
+    log: Callable[[str], None] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Re-fit every policy's critics on all ``scenarios``; load them and describe each fit.
 
-    Returns, per policy name, the JSON-ready record that ``save_calibration`` writes. The
-    policies' critics are replaced in place.
+    Returns, per policy name, what ``save_calibration`` writes: the re-fitted ``critic_state``
+    and JSON fields describing the fit. The policies' critics are replaced in place.
     """
     from policy_selector.evaluate import SCENARIOS
 
@@ -111,7 +111,7 @@ def calibrate(
             "seed_base": seed_base,
             "fqe": {**config.to_json(), "gamma": fit.gamma},
             "loss_trace": fit.loss_trace,
-            "first_step_values": [v.__dict__ for v in values],
+            "first_step_values": [asdict(v) for v in values],
             "critic_state": fit.critic_state,
         }
         if log is not None:
