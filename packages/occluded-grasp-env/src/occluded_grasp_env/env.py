@@ -602,6 +602,7 @@ class OccludedGraspEnv(GoalEnv):
     # --- rendering and lifecycle -------------------------------------------------------------
 
     def render(self) -> Any:
+        """The current frame (or depth map) in ``render_mode``; it never changes the simulation."""
         if self.render_mode is None:
             raise ValueError(
                 f"render() needs render_mode; create the env with render_mode=one of {list(RENDER_MODES)}"
