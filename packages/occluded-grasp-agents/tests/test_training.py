@@ -138,7 +138,7 @@ def test_warm_start_with_the_same_settings_continues_like_a_resume(run_dirs: dic
     assert steps == list(range(40, 241, 40))  # the source's logs, then this run's
 
 
-def test_warm_start_may_change_the_env_arguments_only(run_dirs: dict[str, Path], tmp_path: Path) -> None:
+def test_warm_start_may_change_env_arguments_and_adr(run_dirs: dict[str, Path], tmp_path: Path) -> None:
     source = run_dirs["full"]
     trainer = train(
         tmp_path / "clamp",
@@ -148,6 +148,13 @@ def test_warm_start_may_change_the_env_arguments_only(run_dirs: dict[str, Path],
     )
     assert trainer.progress.env_steps == 280
     assert load_policy(tmp_path / "clamp" / "policy").env_kwargs == {"joint_limit_mode": "clamp"}
+    curriculum = train(tmp_path / "multigrasp", total_steps=320, warm_start=str(source), adr="multigrasp")
+    assert curriculum.adr is not None and curriculum.progress.env_steps == 320
+    goal_low = tmp_path / "multigrasp" / "logs" / "csv" / "scalars" / "adr" / "goal_low.csv"
+    assert goal_low.read_text().splitlines()[-1].endswith(",1.5")  # from the env's fixed grasp
+    with pytest.raises(ValueError, match=r"--resume .*other settings: \{'adr': \('multigrasp', 'none'\)\}"):
+        # a resume keeps its ADR config
+        train(tmp_path / "multigrasp", resume=True, total_steps=360, warm_start=str(source))
     with pytest.raises(ValueError, match=r"--warm-start .*other settings: \{'batch_size': \(32, 64\)\}"):
         train(tmp_path / "wider", total_steps=280, warm_start=str(source), batch_size=64)
     with pytest.raises(ValueError, match="this run's own folder; use --resume"):

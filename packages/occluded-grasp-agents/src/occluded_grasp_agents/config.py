@@ -52,7 +52,7 @@ class TrainConfig:
     warm_start: str = _f(
         "",
         "run folder whose last checkpoint this run starts from (networks, optimizers, replay "
-        "buffer, counters, logs); only env_kwargs, total_steps and the run-time options may differ",
+        "buffer, counters, logs); only env_kwargs, adr, total_steps and the run-time options may differ",
     )
 
     def validate(self) -> None:

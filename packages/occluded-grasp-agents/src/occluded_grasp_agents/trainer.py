@@ -54,9 +54,10 @@ POLICY_DIR = "policy"
 #: Stable-Baselines3's ``EvalCallback`` best model: SAC's evaluations dip between good ones.
 BEST_POLICY_DIR = "best_policy"
 LOG_DIR = "logs"
-#: Settings a resumed run may change; a warm start may also change the env arguments and threads.
+#: Settings a resumed run may change; a warm start may also change the env arguments, threads
+#: and the ADR config (e.g. the multi-grasp curriculum from a policy trained on the fixed grasp).
 RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes")
-WARM_START_SETTINGS = (*RUNTIME_SETTINGS, "threads", "warm_start", "env_kwargs")
+WARM_START_SETTINGS = (*RUNTIME_SETTINGS, "threads", "warm_start", "env_kwargs", "adr")
 #: What the buffer keeps of each transition (the env's other info entries are only logged).
 KEEP_KEYS = (
     "observation",
@@ -468,9 +469,12 @@ class Trainer:
         for name, optim in self._optimizers().items():
             optim.load_state_dict(unflatten_state(meta["optimizers"][name], optim_tensors))
         self.buffer.loads(str(folder / "buffer"))
-        if self.adr is not None:
+        same_adr = saved.adr == self.config.adr
+        if self.adr is not None and same_adr:
             self.adr.load_state_dict(meta["adr"])
         self.progress = Progress(**meta["progress"])
+        if not same_adr:  # a warm start under another ADR config starts its curriculum afresh
+            self.progress.trial = None
         torch.set_rng_state(load_tensors(folder / "rng.safetensors")["torch"])
 
 
