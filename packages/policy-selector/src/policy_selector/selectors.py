@@ -85,6 +85,8 @@ class QValueSelector:
     By default it decides once, at the episode's first step. With ``redecide=True`` it re-decides
     every step but switches only when another candidate is better by more than ``hysteresis``.
     (The DeepRob code negated both values and took the larger, i.e. the lower Q: quirk D2.)
+    The values are only comparable if every critic was fitted on the states it is asked about;
+    a training critic is optimistic off its own task (``policy_selector.calibration``).
     """
 
     def __init__(
