@@ -46,14 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--side", default="side", help="top-grasp policy: checkpoint folder or pretrained name"
     )
-    parser.add_argument(
-        "--calibration",
-        default="auto",
-        metavar="DIR|auto|none",
-        help="critics for the Q-value rule: a `policy-selector calibrate` folder; 'none' for the "
-        "trained critics; 'auto' (default) for the shipped calibration when both policies are the "
-        "pretrained ones",
-    )
+    from policy_selector.calibration import CALIBRATION_HELP
+
+    parser.add_argument("--calibration", default="auto", metavar="DIR|auto|none", help=CALIBRATION_HELP)
     add_video_arguments(parser)
     args = parser.parse_args(argv)
     if args.episodes < 1:

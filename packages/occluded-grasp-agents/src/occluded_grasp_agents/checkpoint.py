@@ -60,6 +60,16 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
+def critic_state_dict(stacked_params: Any) -> dict[str, torch.Tensor]:
+    """The twin critics' stacked (vmapped) parameters as the checkpoint's ``q0.*``/``q1.*`` entries."""
+    params = stacked_params.detach()
+    out: dict[str, torch.Tensor] = {}
+    for i in range(params.batch_size[0]):
+        flat = params[i].flatten_keys(".")
+        out.update({f"q{i}.{k}": v for k, v in flat.items()})
+    return out
+
+
 def save_policy_checkpoint(
     folder: Path,
     *,

@@ -27,6 +27,7 @@ from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.objectives import SoftUpdate, TD3Loss, ValueEstimators
 
+from occluded_grasp_agents.checkpoint import critic_state_dict
 from occluded_grasp_agents.models import OBSERVATION_KEYS
 from occluded_grasp_agents.policy import LoadedPolicy
 
@@ -180,11 +181,7 @@ def fit_critics(policy: LoadedPolicy, transitions: TensorDictBase, config: FQECo
         if (update + 1) % max(1, config.updates // blocks) == 0:
             trace.append(float(np.mean(block_losses)))
             block_losses = []
-    params = loss.qvalue_network_params.detach()
-    state: dict[str, torch.Tensor] = {}
-    for i in range(params.batch_size[0]):
-        flat = params[i].flatten_keys(".")
-        state.update({f"q{i}.{k}": v.clone() for k, v in flat.items()})
+    state = {k: v.clone() for k, v in critic_state_dict(loss.qvalue_network_params).items()}
     return FQEResult(critic_state=state, gamma=gamma, loss_trace=trace)
 
 

@@ -28,7 +28,7 @@ from torchrl.objectives import SoftUpdate, ValueEstimators
 from torchrl.record.loggers import CSVLogger, TensorboardLogger
 
 from occluded_grasp_agents.adr import ADR, Trial, load_adr_config
-from occluded_grasp_agents.checkpoint import save_policy_checkpoint
+from occluded_grasp_agents.checkpoint import critic_state_dict, save_policy_checkpoint
 from occluded_grasp_agents.config import TrainConfig
 from occluded_grasp_agents.envs import make_training_env, set_ranges
 from occluded_grasp_agents.evaluate import run_episodes, summarize
@@ -380,12 +380,7 @@ class Trainer:
 
     def critic_params(self) -> dict[str, torch.Tensor]:
         """Both critics' parameters as ``q0.*`` / ``q1.*`` state-dict entries."""
-        params = self.loss.qvalue_network_params.detach()
-        out = {}
-        for i in range(params.batch_size[0]):
-            flat = params[i].flatten_keys(".")
-            out.update({f"q{i}.{k}": v for k, v in flat.items()})
-        return out
+        return critic_state_dict(self.loss.qvalue_network_params)
 
     def save(self) -> None:
         """Policy checkpoint and full training state, each written atomically."""

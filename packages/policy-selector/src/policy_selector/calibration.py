@@ -21,6 +21,7 @@ import torch
 from tensordict import TensorDictBase
 
 from occluded_grasp_agents import LoadedPolicy
+from occluded_grasp_agents.checkpoint import ACTOR_FILE, CRITIC_FILE
 from occluded_grasp_agents.fqe import FQEConfig, collect_rollouts, discounted_returns, fit_critics
 from occluded_grasp_agents.io import (
     load_tensors,
@@ -35,11 +36,9 @@ from occluded_grasp_agents.io import (
 CALIBRATION_SEED_BASE: Final = 3_000_000
 #: The scenarios a calibration covers by default: every occlusion type the selector faces.
 CALIBRATION_SCENARIOS: Final = ("ground", "side", "none")
-CRITIC_FILE: Final = "critic.safetensors"
 CALIBRATION_FILE: Final = "calibration.json"
 #: The calibration shipped for the pretrained ``ground`` and ``side`` policies.
 SHIPPED_DIR: Final = "calibration"
-ACTOR_FILE: Final = "actor.safetensors"
 
 
 @dataclass(frozen=True)
@@ -144,6 +143,7 @@ def format_values(name: str, values: Sequence[ScenarioValues]) -> str:
 
 def save_calibration(folder: Path, records: Mapping[str, Mapping[str, Any]]) -> None:
     """``folder/<name>/`` per policy: the critics and their description, each folder atomically."""
+    folder.mkdir(parents=True, exist_ok=True)
     for name, record in records.items():
         meta = {k: v for k, v in record.items() if k != "critic_state"}
 
@@ -151,7 +151,6 @@ def save_calibration(folder: Path, records: Mapping[str, Mapping[str, Any]]) -> 
             save_tensors(tmp / CRITIC_FILE, state)
             write_json(tmp / CALIBRATION_FILE, {**meta, "critic_sha256": sha256(tmp / CRITIC_FILE)})
 
-        folder.mkdir(parents=True, exist_ok=True)
         write_folder_atomically(folder / name, fill)
 
 
@@ -186,6 +185,12 @@ def shipped_calibration() -> Path:
 
 #: What ``resolve_calibration`` accepts besides a folder.
 CALIBRATION_CHOICES: Final = ("auto", "none")
+#: The ``--calibration`` option's help, for every command line that takes it.
+CALIBRATION_HELP: Final = (
+    "critics for the Q-value rule: a `policy-selector calibrate` output folder; 'none' for the "
+    "trained critics; 'auto' for the shipped calibration when both policies are the pretrained "
+    "ones, else the trained critics"
+)
 
 
 def resolve_calibration(value: str, sources: Mapping[str, str | Path]) -> Path | None:

@@ -46,13 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     evaluate.add_argument("--video", type=Path, metavar="DIR", help="write DIR/<scenario>.mp4")
     evaluate.add_argument("--json", type=Path, metavar="FILE", help="write summaries and every episode here")
-    evaluate.add_argument(
-        "--calibration",
-        default="auto",
-        metavar="DIR|auto|none",
-        help="critics to use: a `calibrate` output folder; 'none' for the trained critics; 'auto' for "
-        "the shipped calibration when both policies are the pretrained ones, else the trained critics",
-    )
+    from policy_selector.calibration import CALIBRATION_HELP
+
+    evaluate.add_argument("--calibration", default="auto", metavar="DIR|auto|none", help=CALIBRATION_HELP)
     calibrate = commands.add_parser(
         "calibrate",
         help="re-fit each policy's critics on every scenario (for the Q-value rule)",
@@ -112,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
 
         payload: dict[str, Any] = {
             "selector": args.selector,
-            "policies": {"ground": str(args.ground), "side": str(args.side)},
+            "policies": sources,
             "calibration": describe_calibration(calibration),
             "env_kwargs": args.env_kwargs,
             "lift": args.lift,
