@@ -54,6 +54,7 @@ def test_console_scripts_show_help(script: str) -> None:
             "--eval-interval",
             "--eval-episodes",
             "--clamp-target-q",
+            "--no-vmap-critics",
             "--her-ratio",
             "--warm-start",
         ):

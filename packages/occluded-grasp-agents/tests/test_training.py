@@ -159,3 +159,18 @@ def test_warm_start_may_change_env_arguments_and_adr(run_dirs: dict[str, Path], 
         train(tmp_path / "wider", total_steps=280, warm_start=str(source), batch_size=64)
     with pytest.raises(ValueError, match="this run's own folder; use --resume"):
         train(source, total_steps=280, warm_start=str(source))
+
+
+def test_looped_critics_train_the_same_networks_up_to_rounding(
+    run_dirs: dict[str, Path], tmp_path: Path
+) -> None:
+    """``vmap_critics=False`` only changes how the twin critics are evaluated, not what is learnt."""
+    trainer = train(tmp_path / "loop", total_steps=240, vmap_critics=False)
+    assert trainer.loss.deactivate_vmap  # TorchRL's loop over the critics is what ran
+    for name in ("actor.safetensors", "critic.safetensors"):
+        vmapped = load_file(str(run_dirs["full"] / "policy" / name))
+        looped = load_file(str(tmp_path / "loop" / "policy" / name))
+        assert vmapped.keys() == looped.keys()
+        for key in vmapped:
+            assert torch.allclose(vmapped[key], looped[key], atol=1e-4), f"{name}:{key}"
+    assert json.loads((tmp_path / "loop" / "config.json").read_text())["vmap_critics"] is False

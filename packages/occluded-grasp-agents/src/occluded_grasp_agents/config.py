@@ -34,6 +34,11 @@ class TrainConfig:
     gamma: float = _f(0.99, "discount factor")
     tau: float = _f(0.005, "soft target update rate per gradient update")
     loss_function: str = _f("l2", "critic loss: l2 (the original SAC), l1 or smooth_l1")
+    vmap_critics: bool = _f(
+        True,
+        "evaluate the twin critics with torch.vmap (TorchRL's default); --no-vmap-critics loops "
+        "over them instead: about 10 %% faster per update on CPU, equal up to rounding",
+    )
     clamp_target_q: bool = _f(True, "clamp the target min-Q at <= 0 (valid because rewards are <= 0)")
     her_ratio: float = _f(0.6, "fraction of each batch relabelled with a future achieved goal")
     warmup_steps: int = _f(1000, "env steps collected before the first update")

@@ -54,10 +54,11 @@ POLICY_DIR = "policy"
 #: Stable-Baselines3's ``EvalCallback`` best model: SAC's evaluations dip between good ones.
 BEST_POLICY_DIR = "best_policy"
 LOG_DIR = "logs"
-#: Settings a resumed run may change; a warm start may also change the env arguments, threads
-#: and the ADR config (e.g. the multi-grasp curriculum from a policy trained on the fixed grasp).
+#: Settings a resumed run may change; a warm start may also change the env arguments, the speed
+#: options (threads, vmapped critics) and the ADR config (e.g. the multi-grasp curriculum from
+#: a policy trained on the fixed grasp).
 RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes")
-WARM_START_SETTINGS = (*RUNTIME_SETTINGS, "threads", "warm_start", "env_kwargs", "adr")
+WARM_START_SETTINGS = (*RUNTIME_SETTINGS, "threads", "vmap_critics", "warm_start", "env_kwargs", "adr")
 #: What the buffer keeps of each transition (the env's other info entries are only logged).
 KEEP_KEYS = (
     "observation",
@@ -133,6 +134,7 @@ class Trainer:
             target_entropy="auto",  # −|A|, as in the original
             delay_qvalue=True,
             clamp_target_q=config.clamp_target_q,
+            deactivate_vmap=not config.vmap_critics,
         )
         self.loss.make_value_estimator(ValueEstimators.TD0, gamma=config.gamma)
         self.target_update = SoftUpdate(self.loss, tau=config.tau)
