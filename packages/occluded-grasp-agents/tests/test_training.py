@@ -174,3 +174,6 @@ def test_looped_critics_train_the_same_networks_up_to_rounding(
         for key in vmapped:
             assert torch.allclose(vmapped[key], looped[key], atol=1e-4), f"{name}:{key}"
     assert json.loads((tmp_path / "loop" / "config.json").read_text())["vmap_critics"] is False
+    # a speed option, so a warm start may switch it (a vmapped run continued with the loop)
+    warm = train(tmp_path / "warm", total_steps=280, warm_start=str(run_dirs["full"]), vmap_critics=False)
+    assert warm.progress.env_steps == 280 and warm.loss.deactivate_vmap
