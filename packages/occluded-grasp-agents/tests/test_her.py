@@ -9,7 +9,7 @@ import torch
 from torchrl.envs.utils import RandomPolicy
 
 from occluded_grasp_agents.envs import make_torchrl_env
-from occluded_grasp_agents.her import make_replay_buffer
+from occluded_grasp_agents.her import make_replay_buffer, make_reward_fn, sample_minibatches
 from occluded_grasp_agents.trainer import KEEP_KEYS
 from occluded_grasp_env.reward import RewardWeights
 
@@ -75,3 +75,30 @@ def test_sampling_keeps_working_after_the_storage_wraps() -> None:
         batch = rb.sample()
         assert batch.shape == (32,)
     assert len(rb) == 100
+
+
+def test_minibatches_drawn_together_are_relabelled_like_single_samples() -> None:
+    """Each of the minibatches has ``her_ratio`` of relabelled goals (up to one), placed first."""
+    rb = _filled_buffer(her_ratio=0.6)
+    storage = rb.storage[:]
+    torch.manual_seed(1)
+    minibatches = sample_minibatches(rb, batch_size=32, count=7)
+    assert minibatches.batch_size == torch.Size([7, 32])
+    fixed_goal = storage["desired_goal"][0]
+    assert (storage["desired_goal"] == fixed_goal).all()  # the rollouts' goal: Ground's fixed grasp
+    for minibatch in minibatches.unbind(0):
+        relabelled = (minibatch["desired_goal"] != fixed_goal).any(-1)
+        count = int(relabelled.sum())
+        assert count in (int(32 * 0.6), int(32 * 0.6) + 1)
+        assert relabelled[:count].all() and not relabelled[count:].any()  # relabelled ones first
+        # the rewards follow the goals, as in a single sample
+        np.testing.assert_allclose(
+            make_reward_fn(RewardWeights())(minibatch).numpy(), minibatch["next", "reward"].numpy(), atol=1e-5
+        )
+    assert not torch.equal(minibatches[0]["action"], minibatches[1]["action"])
+
+
+def test_sample_minibatches_rejects_empty_requests() -> None:
+    rb = _filled_buffer(her_ratio=0.6, episodes=1)
+    with pytest.raises(ValueError, match="count=0 must both be >= 1"):
+        sample_minibatches(rb, batch_size=32, count=0)

@@ -177,3 +177,16 @@ def test_looped_critics_train_the_same_networks_up_to_rounding(
     # a speed option, so a warm start may switch it (a vmapped run continued with the loop)
     warm = train(tmp_path / "warm", total_steps=280, warm_start=str(run_dirs["full"]), vmap_critics=False)
     assert warm.progress.env_steps == 280 and warm.loss.deactivate_vmap
+
+
+def test_batched_sampling_does_the_same_updates_from_one_draw(
+    run_dirs: dict[str, Path], tmp_path: Path
+) -> None:
+    batched = train(tmp_path / "batched", total_steps=240, batched_sampling=True)
+    state = json.loads((run_dirs["full"] / "state" / "trainer.json").read_text())
+    assert batched.progress.updates == state["progress"]["updates"] > 0
+    per_update = load_file(str(run_dirs["full"] / "policy" / "actor.safetensors"))
+    together = load_file(str(tmp_path / "batched" / "policy" / "actor.safetensors"))
+    assert all(torch.isfinite(v).all() for v in together.values())
+    # the same number of updates from another random stream: other weights
+    assert any(not torch.equal(per_update[k], together[k]) for k in per_update)

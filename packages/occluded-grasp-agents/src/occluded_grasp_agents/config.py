@@ -39,6 +39,11 @@ class TrainConfig:
         "evaluate the twin critics with torch.vmap (TorchRL's default); --no-vmap-critics loops "
         "over them instead: about 10 %% faster per update on CPU, equal up to rounding",
     )
+    batched_sampling: bool = _f(
+        False,
+        "draw the minibatches of all updates after a collection in one buffer call: the same "
+        "distribution, 2-6 ms less per update on CPU, another random stream than per-update draws",
+    )
     clamp_target_q: bool = _f(True, "clamp the target min-Q at <= 0 (valid because rewards are <= 0)")
     her_ratio: float = _f(0.6, "fraction of each batch relabelled with a future achieved goal")
     warmup_steps: int = _f(1000, "env steps collected before the first update")

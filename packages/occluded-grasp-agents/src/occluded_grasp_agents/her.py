@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -63,3 +64,22 @@ def make_replay_buffer(
         storage=LazyTensorStorage(capacity),
         batch_size=batch_size,
     )
+
+
+def sample_minibatches(buffer: HERReplayBuffer, batch_size: int, count: int) -> TensorDictBase:
+    """``count`` minibatches of ``batch_size`` from one buffer call, shaped ``[count, batch_size]``.
+
+    Between two collections the buffer does not change, so the minibatches of all the updates
+    that follow a collection can be drawn at once: one call to TorchRL's sampler (indices, future
+    goals, relabelled rewards) instead of ``count``, which saves 2-6 ms per update on CPU. The
+    buffer relabels the *first* ``her_ratio`` of what it returns, so minibatch ``k`` takes every
+    ``count``-th transition starting at ``k``: each keeps the relabelled transitions first, as a
+    single ``buffer.sample()`` does, with the same number of them up to one.
+    """
+    if batch_size < 1 or count < 1:
+        raise ValueError(f"batch_size={batch_size} and count={count} must both be >= 1")
+    with warnings.catch_warnings():  # the buffer's own batch size is the per-update one
+        warnings.filterwarnings("ignore", message="Got conflicting batch_sizes", category=UserWarning)
+        drawn: TensorDictBase = buffer.sample(batch_size=batch_size * count)
+    order = torch.arange(batch_size * count).reshape(batch_size, count).T.reshape(-1)
+    return drawn[order].reshape(count, batch_size)

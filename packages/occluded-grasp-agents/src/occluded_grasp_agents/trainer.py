@@ -32,7 +32,7 @@ from occluded_grasp_agents.checkpoint import critic_state_dict, save_policy_chec
 from occluded_grasp_agents.config import TrainConfig
 from occluded_grasp_agents.envs import make_training_env, set_ranges
 from occluded_grasp_agents.evaluate import run_episodes, summarize
-from occluded_grasp_agents.her import GEOMETRY_KEYS, make_replay_buffer
+from occluded_grasp_agents.her import GEOMETRY_KEYS, make_replay_buffer, sample_minibatches
 from occluded_grasp_agents.io import (
     flatten_state,
     load_tensors,
@@ -55,10 +55,18 @@ POLICY_DIR = "policy"
 BEST_POLICY_DIR = "best_policy"
 LOG_DIR = "logs"
 #: Settings a resumed run may change; a warm start may also change the env arguments, the speed
-#: options (threads, vmapped critics) and the ADR config (e.g. the multi-grasp curriculum from
-#: a policy trained on the fixed grasp).
+#: options (threads, vmapped critics, batched sampling) and the ADR config (e.g. the
+#: multi-grasp curriculum from a policy trained on the fixed grasp).
 RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes")
-WARM_START_SETTINGS = (*RUNTIME_SETTINGS, "threads", "vmap_critics", "warm_start", "env_kwargs", "adr")
+WARM_START_SETTINGS = (
+    *RUNTIME_SETTINGS,
+    "threads",
+    "vmap_critics",
+    "batched_sampling",
+    "warm_start",
+    "env_kwargs",
+    "adr",
+)
 #: What the buffer keeps of each transition (the env's other info entries are only logged).
 KEEP_KEYS = (
     "observation",
@@ -238,8 +246,12 @@ class Trainer:
             p.update_debt += batch.numel() * cfg.updates_per_step
             count = int(p.update_debt)
             p.update_debt -= count
-            for _ in range(count):
-                losses.append(self.update(self.buffer.sample()))
+            if cfg.batched_sampling and count:
+                minibatches = sample_minibatches(self.buffer, cfg.batch_size, count)
+                losses.extend(self.update(minibatch) for minibatch in minibatches.unbind(0))
+            else:
+                for _ in range(count):
+                    losses.append(self.update(self.buffer.sample()))
         update_s = time.perf_counter() - start
         out = {
             "frames": float(batch.numel()),
