@@ -8,6 +8,10 @@ pre-drawn batches for each variant in turn (each applied on top of the previous 
 - ``novmap``: ``SACLoss`` with ``deactivate_vmap=True`` (a loop over the twin critics);
 - ``compile``: ``torch.compile`` of the loss module (the compilation time is printed too).
 
+Before those, it times drawing the minibatches themselves: one ``buffer.sample()`` per update
+against ``sample_minibatches`` (all of a collection's minibatches in one call, as
+``--batched-sampling`` does).
+
     python scripts/bench_update.py [--threads 1] [--updates 300] [--variants base foreach novmap compile]
 """
 
@@ -23,6 +27,7 @@ import torch
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.config import TrainConfig
+from occluded_grasp_agents.her import sample_minibatches
 from occluded_grasp_agents.trainer import Trainer
 
 VARIANTS = ("base", "foreach", "novmap", "compile")
@@ -52,6 +57,15 @@ def main() -> None:
         trainer = Trainer(config, Path(tmp) / "run")
         trainer.run()
         batches = [trainer.buffer.sample() for _ in range(50)]
+
+        start = time.perf_counter()
+        for _ in range(args.updates):
+            trainer.buffer.sample()
+        one_by_one = (time.perf_counter() - start) / args.updates * 1e3
+        start = time.perf_counter()
+        sample_minibatches(trainer.buffer, config.batch_size, args.updates).unbind(0)
+        together = (time.perf_counter() - start) / args.updates * 1e3
+        print(f"sampling {one_by_one:6.2f} ms per minibatch one by one, {together:.2f} ms drawn together")
 
         def ms_per_update() -> float:
             for i in range(20):  # warm-up
