@@ -9,7 +9,8 @@ phase (the trained env with fast physics, the same under ``physics="reference"``
 
 * ``packages/occluded-grasp-agents/src/occluded_grasp_agents/pretrained/NAME/``: the weights and
   the manifest, extended with the evaluation, the training summary and the machine;
-* ``docs/results/NAME/``: the run's config, its scalar CSV logs, its curves and the evaluation JSON.
+* ``docs/results/NAME/``: the checkpoint's training settings, the run's scalar CSV logs, its
+  curves and the evaluation JSON.
 """
 
 from __future__ import annotations
@@ -139,7 +140,9 @@ def main(argv: list[str] | None = None) -> int:
         write_json(tmp / "manifest.json", {**policy.manifest, **extra})
 
     def fill_docs(tmp: Path) -> None:
-        shutil.copy2(args.run / "config.json", tmp / "config.json")
+        # The checkpoint's own settings: a run resumed with a new --total-steps keeps the
+        # config.json it was started with.
+        write_json(tmp / "config.json", policy.manifest["train_config"])
         for scalar in SHIPPED_SCALARS:
             csv = args.run / "logs" / "csv" / "scalars" / f"{scalar}.csv"
             if csv.is_file():

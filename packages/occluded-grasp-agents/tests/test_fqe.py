@@ -49,8 +49,13 @@ def test_rollouts_are_consecutive_deterministic_transitions() -> None:
 def test_deterministic_actor_writes_the_policys_action() -> None:
     policy = load_policy("ground")
     data = collect_rollouts(policy, "OccludedGrasp-Ground-v0", 1, seed_base=3, env_kwargs=SHORT)
-    out = deterministic_actor(policy)(data.select(*OBSERVATION_KEYS).clone())
-    torch.testing.assert_close(out["action"].detach(), data["action"], atol=1e-6, rtol=0)
+    actor = deterministic_actor(policy)
+    for row in range(len(data)):  # one observation at a time, as the rollout computed it: exact
+        out = actor(data[row : row + 1].select(*OBSERVATION_KEYS).clone())
+        torch.testing.assert_close(out["action"].detach(), data["action"][row : row + 1], atol=0, rtol=0)
+    # A batch goes through other matmul kernels: float32 rounding only (1.3e-6 seen).
+    out = actor(data.select(*OBSERVATION_KEYS).clone())
+    torch.testing.assert_close(out["action"].detach(), data["action"], atol=1e-5, rtol=0)
 
 
 def test_discounted_returns_restart_at_each_episode() -> None:
