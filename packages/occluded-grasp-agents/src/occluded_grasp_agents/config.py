@@ -42,7 +42,7 @@ class TrainConfig:
     batched_sampling: bool = _f(
         False,
         "draw the minibatches of all updates after a collection in one buffer call: the same "
-        "distribution, about 2 ms less per update on CPU, another random stream than per-update draws",
+        "distribution, less sampling time per update on CPU, another random stream than per-update draws",
     )
     clamp_target_q: bool = _f(True, "clamp the target min-Q at <= 0 (valid because rewards are <= 0)")
     her_ratio: float = _f(0.6, "fraction of each batch relabelled with a future achieved goal")

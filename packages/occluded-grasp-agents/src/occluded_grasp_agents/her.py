@@ -71,11 +71,11 @@ def sample_minibatches(buffer: HERReplayBuffer, batch_size: int, count: int) -> 
 
     Between two collections the buffer does not change, so the minibatches of all the updates
     that follow a collection can be drawn at once: one call to TorchRL's sampler (indices, future
-    goals, relabelled rewards) instead of ``count``, which saved about 2 ms per update in the
-    Ground loop on CPU. The buffer relabels the *first* ``her_ratio`` of what it returns, so
-    minibatch ``k`` takes every ``count``-th transition starting at ``k``: each keeps the
-    relabelled transitions first, as a single ``buffer.sample()`` does, with the same number of
-    them up to one.
+    goals, relabelled rewards) instead of ``count`` (one call costs 1.0–1.2 ms on CPU, against
+    0.2–0.8 ms per minibatch drawn together: ``scripts/bench_update.py``). The buffer
+    relabels the *first* ``her_ratio`` of what it returns, so minibatch ``k`` takes every
+    ``count``-th transition starting at ``k``: each keeps the relabelled transitions first, as a
+    single ``buffer.sample()`` does, with the same number of them up to one.
     """
     if batch_size < 1 or count < 1:
         raise ValueError(f"batch_size={batch_size} and count={count} must both be >= 1")
