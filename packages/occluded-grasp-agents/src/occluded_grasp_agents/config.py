@@ -39,6 +39,11 @@ class TrainConfig:
         "evaluate the twin critics with torch.vmap (TorchRL's default); --no-vmap-critics loops "
         "over them instead: about 10 %% faster per update on CPU, equal up to rounding",
     )
+    direct_loss: bool = _f(
+        False,
+        "compute SACLoss's forward pass directly from its parameters (needs --no-vmap-critics): "
+        "the same run to the last bit, with less TorchRL overhead per update",
+    )
     batched_sampling: bool = _f(
         False,
         "draw the minibatches of all updates after a collection in one buffer call: the same "
@@ -95,6 +100,8 @@ class TrainConfig:
             (self.threads >= 0, f"threads={self.threads} must be >= 0"),
             (all(isinstance(k, str) for k in self.env_kwargs), "env_kwargs must be a JSON object"),
         ]
+        if self.direct_loss and self.vmap_critics:
+            checks.append((False, "direct_loss=True needs vmap_critics=False (pass --no-vmap-critics)"))
         for ok, message in checks:
             if not ok:
                 raise ValueError(message)

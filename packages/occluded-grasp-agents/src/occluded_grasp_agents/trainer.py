@@ -13,7 +13,7 @@ import json
 import shutil
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,6 +30,7 @@ from torchrl.record.loggers import CSVLogger, TensorboardLogger
 from occluded_grasp_agents.adr import ADR, Trial, load_adr_config
 from occluded_grasp_agents.checkpoint import critic_state_dict, save_policy_checkpoint
 from occluded_grasp_agents.config import TrainConfig
+from occluded_grasp_agents.direct_loss import DirectSACLoss
 from occluded_grasp_agents.envs import make_training_env, set_ranges
 from occluded_grasp_agents.evaluate import run_episodes, summarize
 from occluded_grasp_agents.her import GEOMETRY_KEYS, make_replay_buffer, sample_minibatches
@@ -55,13 +56,14 @@ POLICY_DIR = "policy"
 BEST_POLICY_DIR = "best_policy"
 LOG_DIR = "logs"
 #: Settings a resumed run may change; a warm start may also change the env arguments, the speed
-#: options (threads, vmapped critics, batched sampling) and the ADR config (e.g. the
+#: options (threads, vmapped critics, the direct loss, batched sampling) and the ADR config (e.g. the
 #: multi-grasp curriculum from a policy trained on the fixed grasp).
 RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes")
 WARM_START_SETTINGS = (
     *RUNTIME_SETTINGS,
     "threads",
     "vmap_critics",
+    "direct_loss",
     "batched_sampling",
     "warm_start",
     "env_kwargs",
@@ -145,6 +147,9 @@ class Trainer:
             deactivate_vmap=not config.vmap_critics,
         )
         self.loss.make_value_estimator(ValueEstimators.TD0, gamma=config.gamma)
+        self.loss_forward: Callable[[TensorDictBase], Mapping[str, torch.Tensor]] = (
+            DirectSACLoss(self.loss) if config.direct_loss else self.loss
+        )
         self.target_update = SoftUpdate(self.loss, tau=config.tau)
         self.optim_actor = torch.optim.Adam(
             self.loss.actor_network_params.values(True, True), lr=config.actor_lr
@@ -275,11 +280,11 @@ class Trainer:
         trainable parameters (the actor loss uses detached critic parameters, the critic target
         is computed without gradients), so one backward pass gives each its own gradient.
         """
-        td = self.loss(sample)
+        td = self.loss_forward(sample)
         total = td["loss_actor"] + td["loss_qvalue"] + td["loss_alpha"]
         for optim in (self.optim_actor, self.optim_critic, self.optim_alpha):
             optim.zero_grad(set_to_none=True)
-        total.backward()
+        torch.autograd.backward(total)
         for optim in (self.optim_actor, self.optim_critic, self.optim_alpha):
             optim.step()
         self.target_update.step()
