@@ -6,13 +6,16 @@ pre-drawn batches for each variant in turn (each applied on top of the previous 
 - ``base``: the shipped loss and optimizers;
 - ``foreach``: Adam's multi-tensor (``foreach``) implementation;
 - ``novmap``: ``SACLoss`` with ``deactivate_vmap=True`` (a loop over the twin critics);
-- ``compile``: ``torch.compile`` of the loss module (the compilation time is printed too).
+- ``direct``: ``--direct-loss``, the same arithmetic without TorchRL's per-call overhead (needs
+  ``novmap`` before it);
+- ``compile``: ``torch.compile`` of the loss (the module, or the direct loss after ``direct``;
+  the compilation time is printed too).
 
 Before those, it times drawing the minibatches themselves: one ``buffer.sample()`` per update
 against ``sample_minibatches`` (all of a collection's minibatches in one call, as
 ``--batched-sampling`` does).
 
-    python scripts/bench_update.py [--threads 1] [--updates 300] [--variants base foreach novmap compile]
+    python scripts/bench_update.py [--threads 1] [--updates 300] [--variants base foreach novmap direct compile]
 """
 
 from __future__ import annotations
@@ -27,10 +30,11 @@ import torch
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.config import TrainConfig
+from occluded_grasp_agents.direct_loss import DirectSACLoss
 from occluded_grasp_agents.her import sample_minibatches
 from occluded_grasp_agents.trainer import Trainer
 
-VARIANTS = ("base", "foreach", "novmap", "compile")
+VARIANTS = ("base", "foreach", "novmap", "direct", "compile")
 
 
 def main() -> None:
@@ -83,8 +87,10 @@ def main() -> None:
             elif variant == "novmap":
                 trainer.loss.deactivate_vmap = True
                 trainer.loss._make_vmap()
+            elif variant == "direct":
+                trainer.loss_forward = DirectSACLoss(trainer.loss)
             elif variant == "compile":
-                trainer.loss = torch.compile(trainer.loss)  # type: ignore[assignment]
+                trainer.loss_forward = torch.compile(trainer.loss_forward)
                 start = time.perf_counter()
                 trainer.update(batches[0])
                 print(f"compile: {time.perf_counter() - start:.1f} s for the first update")

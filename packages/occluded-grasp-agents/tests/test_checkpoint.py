@@ -106,14 +106,16 @@ def test_atomic_writes_leave_files_with_the_usual_mode(tmp_path: Path) -> None:
     """The private temporary file and folder must not make the result unreadable to others."""
     import os
 
-    from occluded_grasp_agents.io import write_folder_atomically, write_json
+    from occluded_grasp_agents.io import save_tensors, write_folder_atomically, write_json
 
     old = os.umask(0o022)
     try:
         write_json(tmp_path / "a.json", {"x": 1})
+        save_tensors(tmp_path / "w.safetensors", {"w": torch.ones(2)})
         write_folder_atomically(tmp_path / "run", lambda folder: write_json(folder / "b.json", [1]))
     finally:
         os.umask(old)
     assert (tmp_path / "a.json").stat().st_mode & 0o777 == 0o644
+    assert (tmp_path / "w.safetensors").stat().st_mode & 0o777 == 0o644
     assert (tmp_path / "run").stat().st_mode & 0o777 == 0o755
     assert json.loads((tmp_path / "run" / "b.json").read_text()) == [1]
