@@ -133,3 +133,18 @@ def test_plot_labels_env_steps_in_thousands() -> None:
     from occluded_grasp_agents.plot import _thousands
 
     assert [_thousands(v, 0) for v in (0, 500, 4000, 120000, 1500)] == ["0", "500", "4k", "120k", "1.5k"]
+
+
+def test_time_breakdown_script_sums_the_run_logs(tmp_path: Path) -> None:
+    script = Path(__file__).resolve().parents[3] / "scripts" / "time_breakdown.py"
+    logs = {"update_seconds": [1.0, 3.0, 5.0], "updates": [100, 100, 100], "collect_seconds": [0.2, 0.2, 0.5]}
+    for name, values in logs.items():
+        rows = [f"{40 * (i + 1)},{value}" for i, value in enumerate(values)]
+        (tmp_path / f"train_{name}.csv").write_text("\n".join(rows) + "\n")
+    command = [sys.executable, str(script)]
+    until_80 = [*command, str(tmp_path), "--until", "80"]
+    result = subprocess.run(until_80, capture_output=True, text=True, check=True)
+    # 4 s over 200 updates = 20 ms each; 0.2 s per episode; 20 / 0.2 = 100
+    assert result.stdout.splitlines()[1] == f"{tmp_path} | 80 | 200 | 0.1 | 20.00 | 0.01 | 0.200 | 100.0"
+    missing = subprocess.run([*command, str(tmp_path / "nowhere")], capture_output=True, text=True)
+    assert missing.returncode != 0 and "no update_seconds log" in missing.stderr
