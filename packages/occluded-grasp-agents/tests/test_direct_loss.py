@@ -100,9 +100,13 @@ def test_the_clamp_is_applied() -> None:
     assert not torch.equal(with_clamp["loss_qvalue"], without["loss_qvalue"])
 
 
-def test_refuses_a_vmapped_loss_and_weighted_samples() -> None:
+def test_refuses_what_it_does_not_reproduce() -> None:
     with pytest.raises(ValueError, match=r"deactivate_vmap=False \(pass --no-vmap-critics\)"):
         DirectSACLoss(_loss(True, "l2", vmap=True))
+    other_actor = _loss(True, "l2")
+    other_actor.actor_network.module[-1].distribution_class = torch.distributions.Normal
+    with pytest.raises(ValueError, match="got actor distribution Normal"):
+        DirectSACLoss(other_actor)
     batch = _batch()
     batch["priority_weight"] = torch.ones(batch.shape[0])
     with pytest.raises(ValueError, match="sample has 'priority_weight'"):

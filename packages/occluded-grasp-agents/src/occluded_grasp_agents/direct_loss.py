@@ -2,8 +2,9 @@
 
 Why this exists: on this project's 2-core CPU one SAC update at 2 × 256 and batch 256 costs
 about 9 ms of tensor arithmetic, and TorchRL's ``SACLoss.forward`` (tensordicts, parameter
-swaps into the modules, the value estimator's bookkeeping) adds 3–4 ms on top. Over the
-Ground recipe's 300,000 updates that overhead is about a quarter of the run.
+swaps into the modules, the value estimator's bookkeeping) adds about 3.5 ms on top
+(``scripts/bench_update.py``). In a whole five-update Ground run that was 10 % of the update
+time, 16 % at equal machine speed (docs/results.md).
 
 :class:`DirectSACLoss` does the arithmetic of ``ClampedTargetSACLoss`` with
 ``deactivate_vmap=True`` in the same order, on the same parameters (the loss module's own
@@ -41,7 +42,8 @@ class DirectSACLoss:
         if problems:
             raise ValueError(
                 "the direct loss reproduces ClampedTargetSACLoss only with deactivate_vmap=True, "
-                f"reduction='mean', a TD(0) value estimator and an MLP critic; got {', '.join(problems)}"
+                "reduction='mean', a TD(0) value estimator, a TanhNormal actor and an MLP critic; "
+                f"got {', '.join(problems)}"
             )
         self.loss = loss
         actor_net = loss.actor_network.module[0]
@@ -66,10 +68,9 @@ class DirectSACLoss:
                     "the direct loss supports unweighted, unmasked minibatches only"
                 )
         obs, goal = sample["observation"], sample["desired_goal"]
-        with torch.no_grad():
-            alpha = loss.log_alpha.exp()
         # The critic loss first, as SACLoss.forward does: the order fixes the random stream.
         with torch.no_grad():
+            alpha = loss.log_alpha.exp()
             next_obs, next_goal = sample["next", "observation"], sample["next", "desired_goal"]
             next_action, next_log_prob = self._policy(next_obs, next_goal)
             target_q = self._critics(loss.target_qvalue_network_params, (next_obs, next_goal, next_action))
@@ -143,6 +144,9 @@ def _unsupported(loss: ClampedTargetSACLoss) -> list[str]:
         problems.append("skip_done_states=True")
     if loss.min_log_alpha is not None or loss.max_log_alpha is not None:
         problems.append("bounds on alpha")
+    distribution = getattr(loss.actor_network.module[-1], "distribution_class", None)
+    if distribution is not TanhNormal:
+        problems.append(f"actor distribution {getattr(distribution, '__name__', distribution)}")
     if not isinstance(loss.value_estimator, TD0Estimator) or loss.value_estimator.average_rewards:
         problems.append(f"value estimator {type(loss.value_estimator).__name__}")
     allowed = (nn.Linear, nn.ReLU, nn.Tanh, nn.ELU)
