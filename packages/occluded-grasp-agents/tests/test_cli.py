@@ -56,6 +56,7 @@ def test_console_scripts_show_help(script: str) -> None:
             "--clamp-target-q",
             "--no-vmap-critics",
             "--her-ratio",
+            "--target-entropy-per-dim",
             "--warm-start",
         ):
             assert flag in result.stdout
@@ -66,6 +67,7 @@ def test_console_scripts_show_help(script: str) -> None:
     [
         (["--out", "X", "--adr", "harder"], "not one of ['none', 'multigrasp', 'physics']"),
         (["--out", "X", "--batch-size", "0"], "batch_size=0 must be > 0"),
+        (["--out", "X", "--target-entropy-per-dim", "1"], "must be finite and < ln 2 = 0.6931"),
         (["--out", "X", "--loss-function", "huber"], "allowed: ['l2', 'l1', 'smooth_l1']"),
         (["--out", "X", "--env-kwargs", "[1]"], "must be a JSON object"),
         (["--out", "X", "--env-kwargs", '{"physics": "slow"}'], "allowed: ['reference', 'fast']"),

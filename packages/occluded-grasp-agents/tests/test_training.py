@@ -190,3 +190,17 @@ def test_batched_sampling_does_the_same_updates_from_one_draw(
     assert all(torch.isfinite(v).all() for v in together.values())
     # the same number of updates from another random stream: other weights
     assert any(not torch.equal(per_update[k], together[k]) for k in per_update)
+
+
+def test_target_entropy_is_set_per_action_dimension(tmp_path: Path) -> None:
+    """The default is TorchRL's "auto" (−|A| = −6). A target near ln 2 per dimension (the most a
+    squashed action can have) lies above the policy's entropy, so the temperature rises from 1."""
+    short = {"total_steps": 160, "warmup_steps": 80}
+    runs = {
+        per_dim: train(tmp_path / f"h{per_dim}", target_entropy_per_dim=per_dim, **short)
+        for per_dim in (-1.0, 0.69)
+    }
+    assert float(runs[-1.0].loss.target_entropy) == -6.0
+    assert float(runs[0.69].loss.target_entropy) == pytest.approx(6 * 0.69)
+    alphas = {per_dim: float(trainer.loss.log_alpha.exp()) for per_dim, trainer in runs.items()}
+    assert alphas[0.69] > 1.0 > alphas[-1.0]

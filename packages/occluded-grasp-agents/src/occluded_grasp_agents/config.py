@@ -5,10 +5,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import typing
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
+
+#: The largest entropy a tanh-squashed action dimension can have (uniform on [-1, 1]); the
+#: temperature grows without bound when asked for more.
+MAX_ENTROPY_PER_DIM = math.log(2.0)
 
 
 def _f(default: Any, help: str, **kwargs: Any) -> Any:
@@ -31,6 +36,11 @@ class TrainConfig:
     actor_lr: float = _f(1e-3, "Adam learning rate of the actor")
     critic_lr: float = _f(5e-4, "Adam learning rate of each critic")
     alpha_lr: float = _f(1e-3, "Adam learning rate of the entropy temperature")
+    target_entropy_per_dim: float = _f(
+        -1.0,
+        "the temperature's target policy entropy per action dimension (nats); -1 gives SAC's "
+        "usual -|A|, as in the original; higher keeps training actions noisier",
+    )
     gamma: float = _f(0.99, "discount factor")
     tau: float = _f(0.005, "soft target update rate per gradient update")
     loss_function: str = _f("l2", "critic loss: l2 (the original SAC), l1 or smooth_l1")
@@ -79,6 +89,11 @@ class TrainConfig:
             (
                 bool(self.hidden_sizes) and all(h > 0 for h in self.hidden_sizes),
                 f"hidden_sizes={self.hidden_sizes} must be positive widths",
+            ),
+            (
+                -math.inf < self.target_entropy_per_dim < MAX_ENTROPY_PER_DIM,
+                f"target_entropy_per_dim={self.target_entropy_per_dim} must be finite and < ln 2 = "
+                f"{MAX_ENTROPY_PER_DIM:.4f}, the entropy of a uniform action in [-1, 1]",
             ),
             (0.0 < self.gamma <= 1.0, f"gamma={self.gamma} must be in (0, 1]"),
             (0.0 < self.tau <= 1.0, f"tau={self.tau} must be in (0, 1]"),

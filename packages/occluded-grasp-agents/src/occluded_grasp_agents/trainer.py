@@ -141,7 +141,8 @@ class Trainer:
             num_qvalue_nets=2,
             loss_function=config.loss_function,
             alpha_init=1.0,
-            target_entropy="auto",  # −|A|, as in the original
+            # −|A| by default, as in the original (TorchRL's "auto" gives the same −6.0)
+            target_entropy=config.target_entropy_per_dim * self.spec.action_dim,
             delay_qvalue=True,
             clamp_target_q=config.clamp_target_q,
             deactivate_vmap=not config.vmap_critics,
