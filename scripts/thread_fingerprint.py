@@ -77,7 +77,8 @@ def main() -> None:
 def compare_gradients(trainer: Trainer) -> None:
     """Print the losses and gradients of one batch that differ between one and two threads."""
     sample = trainer.buffer.sample()
-    params = [p for p in trainer.loss.parameters() if p.requires_grad]
+    named = [(name, p) for name, p in trainer.loss.named_parameters() if p.requires_grad]
+    params = [p for _, p in named]
     results = {}
     for threads in (1, 2):
         torch.set_num_threads(threads)
@@ -89,8 +90,7 @@ def compare_gradients(trainer: Trainer) -> None:
     (losses_1, grads_1), (losses_2, grads_2) = results[1], results[2]
     for key, one, two in zip(LOSS_KEYS, losses_1, losses_2, strict=True):
         print(f"{key}: max |1 thread - 2 threads| = {float((one - two).abs().max()):.3g}")
-    names = [name for name, p in trainer.loss.named_parameters() if p.requires_grad]
-    for name, one_g, two_g in zip(names, grads_1, grads_2, strict=True):
+    for (name, _), one_g, two_g in zip(named, grads_1, grads_2, strict=True):
         if one_g is not None and two_g is not None and not torch.equal(one_g, two_g):
             gap = float((one_g - two_g).abs().max())
             print(f"gradient of {name} {tuple(one_g.shape)} differs: max {gap:.3g}")
