@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import shutil
 import sys
 import time
@@ -35,17 +34,6 @@ SHIPPED_SCALARS = (
     "train/train_final_reward",
     "train/alpha",
 )
-
-
-def machine() -> dict[str, Any]:
-    model = "unknown"
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.is_file():
-        for line in cpuinfo.read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    return {"cpu": model, "cores": os.cpu_count(), "python": platform.python_version(), "gpu": None}
 
 
 def training_summary(run: Path, threshold: float = 0.9) -> dict[str, Any]:
@@ -118,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     from occluded_grasp_agents.checkpoint import ACTOR_FILE, CRITIC_FILE
     from occluded_grasp_agents.io import write_folder_atomically, write_json
+    from occluded_grasp_agents.machine import describe_machine
     from occluded_grasp_agents.plot import plot_runs
     from occluded_grasp_agents.policy import load_policy
 
@@ -131,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             "checkpoint_env_steps": policy.manifest["env_steps"],
             "command": args.command,
         },
-        "machine": machine(),
+        "machine": describe_machine(),
     }
 
     def fill_policy(tmp: Path) -> None:

@@ -73,6 +73,16 @@ def test_resume_reproduces_an_uninterrupted_run_bit_for_bit(run_dirs: dict[str, 
     assert all(torch.equal(la[k], lb[k]) for k in la)  # targets and temperature too
 
 
+def test_each_start_and_resume_records_its_machine(run_dirs: dict[str, Path]) -> None:
+    full = json.loads((run_dirs["full"] / "machines.json").read_text())
+    split = json.loads((run_dirs["split"] / "machines.json").read_text())
+    assert [entry["env_steps"] for entry in full] == [0]
+    assert [entry["env_steps"] for entry in split] == [0, 120]  # the resume appends
+    for entry in full + split:
+        assert entry["cpu"] and entry["cores"] >= 1
+        assert entry["torch_threads"] >= 1 and entry["torch"] == torch.__version__
+
+
 def test_resumed_logs_have_no_duplicate_steps(run_dirs: dict[str, Path]) -> None:
     path = run_dirs["split"] / "logs" / "csv" / "scalars" / "train" / "train_final_reward.csv"
     steps = [int(line.split(",")[0]) for line in path.read_text().splitlines()]

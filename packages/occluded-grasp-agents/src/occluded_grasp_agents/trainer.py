@@ -44,6 +44,7 @@ from occluded_grasp_agents.io import (
     write_json,
 )
 from occluded_grasp_agents.loss import ClampedTargetSACLoss
+from occluded_grasp_agents.machine import describe_machine
 from occluded_grasp_agents.models import NetworkSpec, make_actor, make_critic
 from occluded_grasp_env import MAX_EPISODE_STEPS, OccludedGraspEnv
 
@@ -54,6 +55,8 @@ POLICY_DIR = "policy"
 #: The policy of the best evaluation so far (success rate, then mean final reward), like
 #: Stable-Baselines3's ``EvalCallback`` best model: SAC's evaluations dip between good ones.
 BEST_POLICY_DIR = "best_policy"
+#: One entry per start or resume of the run: what it ran on, from which env step.
+MACHINES_FILE = "machines.json"
 LOG_DIR = "logs"
 #: Settings a resumed run may change; a warm start may also change the env arguments, the speed
 #: options (threads, vmapped critics, the direct loss, batched sampling) and the ADR config (e.g. the
@@ -182,6 +185,7 @@ class Trainer:
                 self._warm_start(Path(self.config.warm_start))
             write_json(self.out / "config.json", self.config.to_json())
         self._open_loggers(truncate_after=self.progress.env_steps if continued else None)
+        self._record_machine(appending=resume)
         random_frames = max(0, self.config.warmup_steps - self.progress.env_steps)
         self.collector = Collector(
             self.env,
@@ -222,6 +226,13 @@ class Trainer:
                 bar.close()
             self.collector.shutdown()
         return self.progress
+
+    def _record_machine(self, appending: bool) -> None:
+        """Add this machine to ``machines.json``: a resumed run may continue on another CPU."""
+        path = self.out / MACHINES_FILE
+        machines = read_json(path) if appending and path.is_file() else []
+        machines.append({"env_steps": self.progress.env_steps, **describe_machine()})
+        write_json(path, machines)
 
     def _collect_and_learn(self, iterator: Any) -> dict[str, float]:
         p, cfg = self.progress, self.config

@@ -1,0 +1,39 @@
+"""What a run ran on: the floats of a run depend on the CPU model, not only on its settings.
+
+The same command gives bit-for-bit equal runs on one kind of CPU but other floats on another
+(an AMD EPYC and an Intel Xeon did, through the libraries' CPU-specific code paths), and on
+another torch thread count or ``MKL_CBWR`` setting. So runs and shipped policies record these.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import torch
+
+
+def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    """The CPU's model name (Linux ``/proc/cpuinfo``), else what ``platform`` knows, else "unknown"."""
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or "unknown"
+
+
+def describe_machine() -> dict[str, Any]:
+    """CPU, cores, library versions and the settings that change a run's floats."""
+    return {
+        "cpu": cpu_model(),
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "mujoco": mujoco.__version__,
+        "torch_threads": torch.get_num_threads(),
+        "mkl_cbwr": os.environ.get("MKL_CBWR"),
+        "gpu": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None,
+    }

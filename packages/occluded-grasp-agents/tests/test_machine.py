@@ -1,0 +1,32 @@
+"""The machine description that runs and shipped policies record."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import pytest
+import torch
+
+from occluded_grasp_agents.machine import cpu_model, describe_machine
+
+
+def test_cpu_model_reads_the_model_name(tmp_path: Path) -> None:
+    cpuinfo = tmp_path / "cpuinfo"
+    cpuinfo.write_text("processor\t: 0\nvendor_id\t: AuthenticAMD\nmodel name\t: AMD EPYC 7B13\n")
+    assert cpu_model(cpuinfo) == "AMD EPYC 7B13"
+
+
+def test_cpu_model_without_cpuinfo_is_never_empty(tmp_path: Path) -> None:
+    assert cpu_model(tmp_path / "missing")
+
+
+def test_describe_machine_names_what_changes_a_runs_floats(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("MKL_CBWR", "AUTO,STRICT")
+    machine = describe_machine()
+    assert machine["mkl_cbwr"] == "AUTO,STRICT"
+    assert machine["torch"] == torch.__version__ and machine["mujoco"] == mujoco.__version__
+    assert machine["torch_threads"] == torch.get_num_threads()
+    assert machine["cores"] >= 1 and machine["cpu"]
+    monkeypatch.delenv("MKL_CBWR")
+    assert describe_machine()["mkl_cbwr"] is None
