@@ -1,8 +1,9 @@
 """What a run ran on: the floats of a run depend on the CPU model, not only on its settings.
 
-The same command gives bit-for-bit equal runs on one kind of CPU but other floats on another
-(an AMD EPYC and an Intel Xeon did, through the libraries' CPU-specific code paths), and on
-another torch thread count or ``MKL_CBWR`` setting. So runs and shipped policies record these.
+The same command repeats a run bit for bit on one kind of CPU, but the same policy evaluated
+on an AMD EPYC and on an Intel Xeon gave other floats (the libraries take CPU-specific code
+paths), as do another torch thread count and another ``MKL_CBWR`` setting. So runs and shipped
+policies record these.
 """
 
 from __future__ import annotations
