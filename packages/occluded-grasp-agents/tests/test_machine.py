@@ -17,8 +17,10 @@ def test_cpu_model_reads_the_model_name(tmp_path: Path) -> None:
     assert cpu_model(cpuinfo) == "AMD EPYC 7B13"
 
 
-def test_cpu_model_without_cpuinfo_is_never_empty(tmp_path: Path) -> None:
+def test_cpu_model_without_cpuinfo_is_never_empty(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     assert cpu_model(tmp_path / "missing")
+    monkeypatch.setattr("platform.processor", lambda: "")  # what many Linux builds return
+    assert cpu_model(tmp_path / "missing") == "unknown"
 
 
 def test_describe_machine_names_what_changes_a_runs_floats(monkeypatch: pytest.MonkeyPatch) -> None:

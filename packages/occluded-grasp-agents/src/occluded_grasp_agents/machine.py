@@ -13,8 +13,9 @@ import platform
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import torch
+
+from occluded_grasp_agents.checkpoint import package_versions
 
 
 def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
@@ -27,13 +28,12 @@ def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
 
 
 def describe_machine() -> dict[str, Any]:
-    """CPU, cores, library versions and the settings that change a run's floats."""
+    """CPU, cores, library versions (the checkpoints' ``package_versions``) and the settings that
+    change a run's floats."""
     return {
         "cpu": cpu_model(),
         "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "torch": torch.__version__,
-        "mujoco": mujoco.__version__,
+        **package_versions(),
         "torch_threads": torch.get_num_threads(),
         "mkl_cbwr": os.environ.get("MKL_CBWR"),
         "gpu": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None,
