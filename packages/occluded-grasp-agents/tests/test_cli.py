@@ -69,6 +69,7 @@ def test_console_scripts_show_help(script: str) -> None:
         (["--out", "X", "--batch-size", "0"], "batch_size=0 must be > 0"),
         (["--out", "X", "--target-entropy-per-dim", "1"], "must be finite and < ln 2 = 0.6931"),
         (["--out", "X", "--loss-function", "huber"], "allowed: ['l2', 'l1', 'smooth_l1']"),
+        (["--out", "X", "--adr-trials", "greedy"], "allowed: ['stochastic', 'deterministic']"),
         (["--out", "X", "--env-kwargs", "[1]"], "must be a JSON object"),
         (["--out", "X", "--env-kwargs", '{"physics": "slow"}'], "allowed: ['reference', 'fast']"),
         (["--total-steps", "10"], "--out DIR is required"),

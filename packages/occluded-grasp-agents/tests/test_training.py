@@ -9,7 +9,7 @@ import gymnasium
 import numpy as np
 import pytest
 import torch
-from agent_helpers import train
+from agent_helpers import tiny_config, train
 from safetensors.torch import load_file
 
 from occluded_grasp_agents import load_policy
@@ -134,6 +134,55 @@ def test_parallel_envs_with_adr_run_and_log_the_boundaries(tmp_path: Path) -> No
     assert [b["name"] for b in state["adr"]["boundaries"]] == ["goal_low", "goal_high"]
 
 
+def test_adr_rounds_last_trial_episodes_whether_trials_or_not(tmp_path: Path) -> None:
+    from occluded_grasp_agents.trainer import Trainer
+
+    trainer = Trainer(tiny_config(adr="multigrasp"), tmp_path / "rounds")
+    assert trainer.adr is not None and trainer.adr.trial_episodes == 10
+    recorded: list[float] = []
+    record = trainer.adr.record
+    trainer.adr.record = lambda trial, score: recorded.append(score) or record(trial, score)  # type: ignore[method-assign]
+    is_trial = []
+    for _ in range(400):  # one episode per batch, as in training with one env
+        trial = trainer._next_trial()
+        is_trial.append(trial is not None)
+        trainer._score_trial(trial, torch.zeros(1))
+    rounds = np.array(is_trial).reshape(40, 10)
+    assert np.all(rounds == rounds[:, :1]), "a round is a trial or plain for all its 10 episodes"
+    assert 0.3 <= rounds[:, 0].mean() <= 0.7  # about `probability` (0.5) of the episodes, not 10/11
+    assert recorded == [0.0] * int(rounds[:, 0].sum())  # one score per trial round
+
+
+def _adr_every_episode(tmp_path: Path) -> str:
+    config = json.loads(
+        (Path(__file__).parents[1] / "src/occluded_grasp_agents/adr_configs/multigrasp.json").read_text()
+    )
+    path = tmp_path / "always.json"
+    path.write_text(json.dumps({**config, "probability": 1.0, "trial_episodes": 1}))
+    return str(path)
+
+
+@pytest.mark.parametrize("adr_trials", ["stochastic", "deterministic"])
+def test_adr_trials_act_as_configured(tmp_path: Path, adr_trials: str) -> None:
+    from tensordict import TensorDict
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    # No updates (warm-up longer than the run), so every episode came from the initial actor.
+    trainer = train(
+        tmp_path / adr_trials,
+        total_steps=80,
+        warmup_steps=1000,
+        eval_interval=0,
+        adr=_adr_every_episode(tmp_path),
+        adr_trials=adr_trials,
+    )
+    stored = trainer.buffer.storage[:80]
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        greedy = trainer.actor(TensorDict({k: stored[k] for k in ("observation", "desired_goal")}))["action"]
+    same = torch.allclose(stored["action"], greedy, atol=1e-6)
+    assert same == (adr_trials == "deterministic")
+
+
 def test_warm_start_with_the_same_settings_continues_like_a_resume(run_dirs: dict[str, Path]) -> None:
     for name in ("actor.safetensors", "critic.safetensors"):
         a = load_file(str(run_dirs["full"] / "policy" / name))
@@ -158,11 +207,18 @@ def test_warm_start_may_change_env_arguments_and_adr(run_dirs: dict[str, Path], 
     )
     assert trainer.progress.env_steps == 280
     assert load_policy(tmp_path / "clamp" / "policy").env_kwargs == {"joint_limit_mode": "clamp"}
-    curriculum = train(tmp_path / "multigrasp", total_steps=320, warm_start=str(source), adr="multigrasp")
+    curriculum = train(
+        tmp_path / "multigrasp",
+        total_steps=320,
+        warm_start=str(source),
+        adr="multigrasp",
+        adr_trials="deterministic",
+    )
     assert curriculum.adr is not None and curriculum.progress.env_steps == 320
     goal_low = tmp_path / "multigrasp" / "logs" / "csv" / "scalars" / "adr" / "goal_low.csv"
     assert goal_low.read_text().splitlines()[-1].endswith(",1.5")  # from the env's fixed grasp
-    with pytest.raises(ValueError, match=r"--resume .*other settings: \{'adr': \('multigrasp', 'none'\)\}"):
+    other = r"--resume .*other settings: \{'adr': \('multigrasp', 'none'\), 'adr_trials'"
+    with pytest.raises(ValueError, match=other):
         # a resume keeps its ADR config
         train(tmp_path / "multigrasp", resume=True, total_steps=360, warm_start=str(source))
     with pytest.raises(ValueError, match=r"--warm-start .*other settings: \{'batch_size': \(32, 64\)\}"):

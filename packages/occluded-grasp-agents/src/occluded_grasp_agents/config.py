@@ -67,6 +67,11 @@ class TrainConfig:
         100_000, "replay buffer capacity in transitions (allocated up front, saved in checkpoints)"
     )
     adr: str = _f("none", "automatic domain randomization: none, multigrasp, physics or a JSON file")
+    adr_trials: str = _f(
+        "stochastic",
+        "actions in ADR trial episodes: stochastic (the training actions, as in the original) or "
+        "deterministic (the policy that evaluation and users run)",
+    )
     num_envs: int = _f(1, "parallel envs (a ParallelEnv of worker processes when > 1)")
     seed: int = _f(0, "seed of torch, the envs and ADR")
     eval_interval: int = _f(4000, "env steps between deterministic evaluations (0: only at the end)")
@@ -77,7 +82,8 @@ class TrainConfig:
     warm_start: str = _f(
         "",
         "run folder whose last checkpoint this run starts from (networks, optimizers, replay "
-        "buffer, counters, logs); only env_kwargs, adr, total_steps and the run-time options may differ",
+        "buffer, counters, logs); only env_kwargs, adr, adr_trials, total_steps and the run-time "
+        "options may differ",
     )
 
     def validate(self) -> None:
@@ -106,6 +112,10 @@ class TrainConfig:
             (
                 self.warmup_policy in ("policy", "random"),
                 f"warmup_policy={self.warmup_policy!r}; allowed: ['policy', 'random']",
+            ),
+            (
+                self.adr_trials in ("stochastic", "deterministic"),
+                f"adr_trials={self.adr_trials!r}; allowed: ['stochastic', 'deterministic']",
             ),
             (self.buffer_size >= self.batch_size, f"buffer_size={self.buffer_size} must be >= batch_size"),
             (self.num_envs >= 1, f"num_envs={self.num_envs} must be >= 1"),

@@ -71,6 +71,7 @@ WARM_START_SETTINGS = (
     "warm_start",
     "env_kwargs",
     "adr",
+    "adr_trials",
 )
 #: What the buffer keeps of each transition (the env's other info entries are only logged).
 KEEP_KEYS = (
@@ -101,7 +102,8 @@ class Progress:
     next_eval: int = 0
     wall_seconds: float = 0.0
     last_eval: dict[str, Any] | None = None
-    trial: dict[str, Any] | None = None  #: running ADR trial: boundary, episodes left, successes
+    #: the running ADR round: its trial's boundary (None: a plain round), episodes left, successes
+    trial: dict[str, Any] | None = None
     best_eval: dict[str, Any] | None = None  #: the evaluation kept in ``best_policy/``
     history: list[dict[str, Any]] = field(default_factory=list)  #: one row per evaluation
 
@@ -238,6 +240,10 @@ class Trainer:
         p, cfg = self.progress, self.config
         trial = self._next_trial()
         set_ranges(self.env, self.adr.ranges(trial) if self.adr is not None else {})
+        deterministic = trial is not None and cfg.adr_trials == "deterministic"
+        self.collector.exploration_type = (  # type: ignore[union-attr]
+            ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
+        )
         # Seeds per batch (not a running RNG) make every episode reproducible after a resume.
         self.collector.set_seed(cfg.seed * 1_000_003 + p.batches * cfg.num_envs)  # type: ignore[union-attr]
         start = time.perf_counter()
@@ -255,7 +261,7 @@ class Trainer:
         final_success = episodes[:, -1]["next", "is_success"].float().reshape(-1)
         p.env_steps += int(batch.numel())
         p.batches += 1
-        self._score_trial(trial, final_success)
+        trial_score = self._score_trial(trial, final_success)
 
         losses: list[dict[str, float]] = []
         start = time.perf_counter()
@@ -278,6 +284,8 @@ class Trainer:
             "train_success": float(final_success.mean()),
             "train_final_reward": float(episodes[:, -1]["next", "reward"].mean()),
         }
+        if trial is not None and trial_score is not None and self.adr is not None:
+            out[f"trial_{self.adr.boundaries[trial.boundary].name}"] = trial_score
         for key in ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy"):
             if losses:
                 out[key] = float(np.mean([loss[key] for loss in losses]))
@@ -307,25 +315,42 @@ class Trainer:
     # --- ADR --------------------------------------------------------------------------------
 
     def _next_trial(self) -> Trial | None:
+        """The running round's trial, or None in a plain round.
+
+        Rounds last ``trial_episodes`` episodes whether they are trials or not, as the original's
+        10-episode collections do, so about ``probability`` of all episodes are trials; drawing
+        per episode instead would make nearly all of them trials.
+        """
         if self.adr is None:
             return None
         if self.progress.trial is None:
-            trial = self.adr.propose()
-            if trial is None:
-                return None
-            self.progress.trial = {"boundary": trial.boundary, "left": trial.episodes, "successes": []}
+            proposed = self.adr.propose()
+            self.progress.trial = {
+                "boundary": None if proposed is None else proposed.boundary,
+                "left": self.adr.trial_episodes,
+                "successes": [],
+            }
         t = self.progress.trial
+        if t["boundary"] is None:
+            return None
         return Trial(boundary=int(t["boundary"]), episodes=int(t["left"]))
 
-    def _score_trial(self, trial: Trial | None, final_success: torch.Tensor) -> None:
-        if trial is None or self.adr is None or self.progress.trial is None:
-            return
+    def _score_trial(self, trial: Trial | None, final_success: torch.Tensor) -> float | None:
+        """Count the round's episodes; at a trial's end, record and return its score."""
+        if self.adr is None or self.progress.trial is None:
+            return None
         t = self.progress.trial
-        t["successes"].extend(float(s) for s in final_success)
         t["left"] -= int(final_success.numel())
-        if t["left"] <= 0:
-            self.adr.record(trial, float(np.mean(t["successes"])))
-            self.progress.trial = None
+        if trial is not None:
+            t["successes"].extend(float(s) for s in final_success)
+        if t["left"] > 0:
+            return None
+        self.progress.trial = None
+        if trial is None:
+            return None
+        score = float(np.mean(t["successes"]))
+        self.adr.record(trial, score)
+        return score
 
     # --- evaluation ---------------------------------------------------------------------------
 
