@@ -151,3 +151,17 @@ def test_time_breakdown_script_sums_the_run_logs(tmp_path: Path) -> None:
     assert result.stdout.splitlines()[1] == f"{tmp_path} | 80 | 200 | 0.1 | 20.00 | 0.01 | 0.200 | 100.0"
     missing = subprocess.run([*command, str(tmp_path / "nowhere")], capture_output=True, text=True)
     assert missing.returncode != 0 and "no update_seconds log" in missing.stderr
+
+
+def test_goal_sweep_script_evaluates_each_goal(tmp_path: Path) -> None:
+    script = Path(__file__).resolve().parents[3] / "scripts" / "goal_sweep.py"
+    out = tmp_path / "sweep.json"
+    command = [sys.executable, str(script), "ground", "--goals", "1.5", "3.0", "--episodes", "1"]
+    subprocess.run([*command, "--json", str(out)], capture_output=True, text=True, check=True)
+    result = json.loads(out.read_text())
+    assert [row["u"] for row in result["goals"]] == [1.5, 3.0]
+    assert [row["episodes"] for row in result["goals"]] == [1, 1]
+    # seed 1000000 succeeds at the trained grasp (1.96 cm); u = 3, the corner to the back face, is untrained
+    assert [row["success_rate"] for row in result["goals"]] == [1.0, 0.0]
+    bad = subprocess.run([*command[:4], "4.5"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "--goals [4.5]: each u must be in [0, 4]" in bad.stderr
