@@ -90,6 +90,15 @@ def test_shipped_configs_load_against_the_env_ranges(name: str) -> None:
         assert adr.ranges()["goal"] == (1.5, 1.5)
 
 
+def test_the_multigrasp_config_never_moves_a_boundary_back() -> None:
+    adr = ADR(load_adr_config("multigrasp"), Randomization())
+    high = Trial(boundary=1, episodes=10)
+    assert [adr.record(high, 1.0) for _ in range(5)][-1] == "expand"
+    # a new grasp fails at first: the original's rule keeps it in the range to be learnt
+    assert [adr.record(high, 0.0) for _ in range(5)] == [None] * 5
+    assert adr.ranges()["goal"] == (1.5, 1.625) and adr.shrinks == 0
+
+
 @pytest.mark.parametrize(
     ("change", "match"),
     [
