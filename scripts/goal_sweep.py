@@ -6,7 +6,7 @@ u runs round the box's perimeter (see ``occluded_grasp_env.goals``); the fixed G
 u = 1.5, the middle of the front face.
 
     python scripts/goal_sweep.py POLICY --goals 1.0 1.25 1.5 1.75 2.0 --episodes 20 --lift \\
-        --json sweep.json --png sweep.png
+        --json sweep.json --png sweep.png [--compare earlier.json --labels new earlier]
 """
 
 from __future__ import annotations
@@ -46,20 +46,23 @@ def sweep(
     }
 
 
-def plot(result: dict[str, Any], path: Path) -> None:
+def plot(results: list[dict[str, Any]], labels: list[str], path: Path) -> None:
+    """Success against u, one line per sweep (the first is this run's, then any ``--compare``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = result["goals"]
-    u = [row["u"] for row in rows]
     fig, ax = plt.subplots(figsize=(6, 3.2))
-    ax.plot(u, [100 * row["success_rate"] for row in rows], "o-", label="success")
-    if result["lift"]:
-        ax.plot(u, [100 * row["lift_rate"] for row in rows], "s--", label="grasp and lift")
-    ax.set(xlabel="goal grasp u (1.5: the fixed Ground grasp)", ylabel="% of episodes", ylim=(-3, 103))
-    ax.set_title(f"{result['policy']}: {result['episodes_per_goal']} episodes per goal", fontsize=9)
+    for result, label in zip(results, labels, strict=True):
+        rows = result["goals"]
+        u = [row["u"] for row in rows]
+        ax.plot(u, [100 * row["success_rate"] for row in rows], "o-", label=label)
+    ax.set(
+        xlabel="goal grasp u (1.5: the fixed Ground grasp)", ylabel="success, % of episodes", ylim=(-3, 103)
+    )
+    episodes = sorted({result["episodes_per_goal"] for result in results})
+    ax.set_title(f"{' / '.join(map(str, episodes))} deterministic episodes per goal", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -80,18 +83,31 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--lift", action="store_true", help="grasp and lift after the last step")
     parser.add_argument("--env-id", help="evaluate on this env instead of the one trained on")
     parser.add_argument("--json", type=Path, help="write the table here")
-    parser.add_argument("--png", type=Path, help="plot success (and lift) against u here")
+    parser.add_argument("--png", type=Path, help="plot success against u here")
+    parser.add_argument(
+        "--compare", type=Path, nargs="*", default=[], help="earlier --json sweeps to draw beside this one"
+    )
+    parser.add_argument("--labels", nargs="*", help="legend labels: this sweep's, then each --compare's")
     args = parser.parse_args(argv)
     bad = [u for u in args.goals if not 0.0 <= u <= 4.0]
     if bad:
         parser.error(f"--goals {bad}: each u must be in [0, 4]")
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
+    labels = args.labels or [args.policy, *(path.stem for path in args.compare)]
+    if len(labels) != 1 + len(args.compare):
+        parser.error(
+            f"--labels: {len(labels)} given, need {1 + len(args.compare)} (this sweep and each --compare)"
+        )
+    try:
+        earlier = [json.loads(path.read_text()) for path in args.compare]
+    except (OSError, json.JSONDecodeError) as err:
+        parser.error(f"--compare: {err}")
     result = sweep(args.policy, args.env_id, args.goals, args.episodes, args.lift)
     if args.json is not None:
         write_json(args.json, result)
     if args.png is not None:
-        plot(result, args.png)
+        plot([result, *earlier], labels, args.png)
     if args.json is None:
         print(json.dumps(result["goals"]))
     return 0

@@ -163,5 +163,11 @@ def test_goal_sweep_script_evaluates_each_goal(tmp_path: Path) -> None:
     assert [row["episodes"] for row in result["goals"]] == [1, 1]
     # seed 1000000 succeeds at the trained grasp (1.96 cm); u = 3, the corner to the back face, is untrained
     assert [row["success_rate"] for row in result["goals"]] == [1.0, 0.0]
+    png = tmp_path / "sweep.png"
+    compared = [*command[:5], "--episodes", "1", "--png", str(png), "--compare", str(out)]
+    subprocess.run([*compared, "--labels", "again", "first"], capture_output=True, text=True, check=True)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     bad = subprocess.run([*command[:4], "4.5"], capture_output=True, text=True)
     assert bad.returncode == 2 and "--goals [4.5]: each u must be in [0, 4]" in bad.stderr
+    one_label = subprocess.run([*compared, "--labels", "again"], capture_output=True, text=True)
+    assert one_label.returncode == 2 and "--labels: 1 given, need 2" in one_label.stderr
