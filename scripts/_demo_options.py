@@ -1,4 +1,4 @@
-"""What the two demo scripts share: their video options and their atomic file writes."""
+"""What the scripts share: the demos' video options, and atomic file writes."""
 
 from __future__ import annotations
 

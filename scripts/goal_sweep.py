@@ -16,6 +16,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from _demo_options import atomic_path
+
 from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.evaluate import run_episodes, summarize
 from occluded_grasp_agents.io import write_json
@@ -67,10 +69,9 @@ def plot(results: list[dict[str, Any]], labels: list[str], path: Path) -> None:
     ax.legend(fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    tmp.replace(path)
 
 
 def main(argv: list[str] | None = None) -> int:

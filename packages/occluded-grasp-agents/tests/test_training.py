@@ -13,6 +13,7 @@ from agent_helpers import tiny_config, train
 from safetensors.torch import load_file
 
 from occluded_grasp_agents import load_policy
+from occluded_grasp_agents.adr import load_adr_config
 from occluded_grasp_agents.trainer import is_better
 
 
@@ -154,9 +155,7 @@ def test_adr_rounds_last_trial_episodes_whether_trials_or_not(tmp_path: Path) ->
 
 
 def _adr_every_episode(tmp_path: Path) -> str:
-    config = json.loads(
-        (Path(__file__).parents[1] / "src/occluded_grasp_agents/adr_configs/multigrasp.json").read_text()
-    )
+    config = load_adr_config("multigrasp")
     path = tmp_path / "always.json"
     path.write_text(json.dumps({**config, "probability": 1.0, "trial_episodes": 1}))
     return str(path)
