@@ -11,6 +11,8 @@ from env_helpers import make
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from occluded_grasp_env.scripted import reach_goal_action
+
 
 @pytest.mark.parametrize(
     ("action", "match"),
@@ -98,6 +100,48 @@ def test_physics_blow_up_truncates_and_reset_recovers() -> None:
     np.testing.assert_array_equal(obs["observation"], obs0["observation"])
     _, _, _, truncated, info = env.step(np.zeros(6))
     assert not truncated and not info["physics_error"]
+
+
+def _succeed(env: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Reach the free top grasp of the None task with the scripted controller: a real success."""
+    obs, info = env.reset(seed=0)
+    for _ in range(20):
+        obs, _, _, _, info = env.step(reach_goal_action(obs, info))
+        if info["is_success"]:
+            return obs, info
+    raise AssertionError("the scripted reach never succeeded on the unoccluded task")
+
+
+def test_a_blow_up_after_a_success_is_no_success() -> None:
+    """The step that blows up reports neither the previous step's success nor a lift."""
+    env = make("OccludedGrasp-None-v0", joint_noise=0.0, lift_at_end=True)
+    obs, info = _succeed(env)
+    env.unwrapped.data.qvel[0] = np.nan
+    next_obs, _, terminated, truncated, info = env.step(np.zeros(6))
+    assert truncated and not terminated
+    assert info["physics_error"]
+    assert not info["is_success"]
+    assert not info["lift_success"]
+    np.testing.assert_array_equal(next_obs["observation"], obs["observation"])  # the last good one
+
+
+def test_a_blow_up_during_the_lift_is_a_physics_error_without_success(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    env = make("OccludedGrasp-None-v0", joint_noise=0.0, lift_at_end=True, horizon=2)
+    obs, info = env.reset(seed=0)
+    obs, _, _, truncated, info = env.step(reach_goal_action(obs, info))
+    assert not truncated and not info["physics_error"]
+    unwrapped = env.unwrapped
+    simulate = unwrapped._simulate  # type: ignore[attr-defined]
+
+    def blow_up_in_the_lift(ticks: int, goal_at: Any = None) -> bool:
+        return True if goal_at is not None else bool(simulate(ticks, goal_at))
+
+    monkeypatch.setattr(unwrapped, "_simulate", blow_up_in_the_lift)
+    _, _, _, truncated, info = env.step(reach_goal_action(obs, info))
+    assert truncated
+    assert info["physics_error"] and not info["is_success"] and not info["lift_success"]
 
 
 def test_observations_stay_inside_the_space_after_rounding() -> None:

@@ -12,7 +12,7 @@ import pytest
 from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.evaluate import EVAL_SEED_BASE
 from occluded_grasp_agents.fqe import FQEConfig
-from policy_selector import SelectorPolicy
+from policy_selector import from_pretrained
 from policy_selector.calibration import (
     CALIBRATION_FILE,
     CRITIC_FILE,
@@ -22,7 +22,7 @@ from policy_selector.calibration import (
     shipped_calibration,
 )
 from policy_selector.cli import main
-from policy_selector.evaluate import EXPECTED_POLICY, SCENARIOS
+from policy_selector.scenarios import SCENARIOS, expected_policy
 
 TINY = FQEConfig(updates=3, batch_size=8)
 
@@ -103,19 +103,19 @@ def test_the_shipped_calibration_belongs_to_the_pretrained_policies() -> None:
 @pytest.mark.parametrize("scenario", ["ground", "side", "none"])
 def test_highest_calibrated_q_picks_the_right_policy(scenario: str) -> None:
     """At the first step of evaluation episodes (seeds the calibration never saw)."""
-    policy = SelectorPolicy.from_pretrained("qvalue")
+    policy = from_pretrained("qvalue")
     for seed in range(EVAL_SEED_BASE, EVAL_SEED_BASE + 3):
         env = gymnasium.make(SCENARIOS[scenario])
         obs, info = env.reset(seed=seed)
         env.close()
         policy.reset(info)
         policy.act(obs)
-        assert policy.chosen == EXPECTED_POLICY[scenario], policy.reason
+        assert policy.chosen == expected_policy(scenario), policy.reason
 
 
 def test_uncalibrated_pretrained_critics_are_still_available() -> None:
     """The trained critics, which rate the other task's states too well (the documented failure)."""
-    policy = SelectorPolicy.from_pretrained("qvalue", calibrated=False)
+    policy = from_pretrained("qvalue", calibrated=False)
     obs = _first_observation("ground", EVAL_SEED_BASE)
     policy.reset({})
     policy.act(obs)

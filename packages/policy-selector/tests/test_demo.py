@@ -1,4 +1,4 @@
-"""The README's main job (``scripts/selector_demo.py``), one episode per scenario and selector."""
+"""The README's main job, ``policy-selector demo``: one episode per scenario and selector."""
 
 from __future__ import annotations
 
@@ -10,22 +10,15 @@ from pathlib import Path
 
 import pytest
 
-DEMO = Path(__file__).resolve().parents[3] / "scripts" / "selector_demo.py"
+from policy_selector.cli import main
 
 
-@pytest.mark.slow
-def test_demo_runs_both_selectors_with_the_shipped_calibration(tmp_path: Path) -> None:
+def test_demo_runs_both_selectors_with_the_shipped_calibration(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "demo"
-    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    result = subprocess.run(
-        [sys.executable, str(DEMO), "--out", str(out), "--episodes", "1", "--size", "64"],
-        capture_output=True,
-        text=True,
-        env=env,
-        check=False,
-    )
-    assert result.returncode == 0, result.stderr[-2000:]
-    assert "critics for the Q-value rule: shipped" in result.stdout
+    assert main(["demo", "--out", str(out), "--episodes", "1", "--size", "64"]) == 0
+    assert "critics for the Q-value rule: shipped" in capsys.readouterr().out
     for name in ("ground.mp4", "side.mp4", "none.mp4", "montage.png", "results.json"):
         assert (out / name).stat().st_size > 0, name
     payload = json.loads((out / "results.json").read_text())
@@ -33,14 +26,39 @@ def test_demo_runs_both_selectors_with_the_shipped_calibration(tmp_path: Path) -
     for selector in ("size", "qvalue"):
         for scenario, (episode,) in payload["selectors"][selector]["episodes"].items():
             assert episode["chosen"] == episode["expected"], (selector, scenario, episode["reason"])
+            assert episode["physics_error"] is False
 
 
-def test_demo_refuses_a_missing_calibration_folder(tmp_path: Path) -> None:
+def test_demo_refuses_a_missing_calibration_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["demo", "--out", str(tmp_path), "--calibration", str(tmp_path / "nope")])
+    assert exit_info.value.code == 2
+    assert (
+        f"--calibration {tmp_path / 'nope'}: not a folder (nor 'auto' or 'none')" in capsys.readouterr().err
+    )
+
+
+@pytest.mark.parametrize("size", ["100", "32"])
+def test_demo_refuses_a_frame_size_encoders_cannot_take(
+    tmp_path: Path, size: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit):
+        main(["demo", "--out", str(tmp_path), "--size", size])
+    assert f"--size {size}: must be a multiple of 16 within [64, 1280]" in capsys.readouterr().err
+
+
+def test_the_console_script_runs() -> None:
+    """One real subprocess: the installed entry point starts and shows its subcommands."""
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     result = subprocess.run(
-        [sys.executable, str(DEMO), "--out", str(tmp_path), "--calibration", str(tmp_path / "nope")],
+        [sys.executable, "-m", "policy_selector.cli", "--help"],
         capture_output=True,
         text=True,
+        env=env,
         check=False,
     )
-    assert result.returncode == 2
-    assert f"--calibration {tmp_path / 'nope'}: not a folder (nor 'auto' or 'none')" in result.stderr
+    assert result.returncode == 0, result.stderr[-2000:]
+    for command in ("demo", "evaluate", "calibrate"):
+        assert command in result.stdout

@@ -16,5 +16,5 @@ def test_installed_as_a_wheel_with_its_type_marker() -> None:
     assert "site-packages" in str(resources.files("policy_selector"))
     assert (resources.files("policy_selector") / "py.typed").is_file()
     for name in ("ground", "side"):  # the calibrated critics travel in the wheel
-        folder = resources.files("policy_selector") / "calibration" / name
+        folder = resources.files("policy_selector") / "shipped_calibration" / name
         assert (folder / "critic.safetensors").is_file() and (folder / "calibration.json").is_file()

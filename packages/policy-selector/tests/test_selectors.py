@@ -16,6 +16,7 @@ from policy_selector import (
     QValueSelector,
     SelectorPolicy,
     SizeSelector,
+    from_pretrained,
     make_selector,
 )
 
@@ -155,7 +156,7 @@ def test_from_pretrained_runs_the_ground_policy_on_a_ground_box() -> None:
     """The shipped policies behind the size rule: one real Ground episode, grasped and lifted."""
     from policy_selector.evaluate import run_scenario
 
-    policy = SelectorPolicy.from_pretrained("size")
+    policy = from_pretrained("size")
     assert sorted(policy.policies) == ["ground", "side"]
     (episode,) = run_scenario(policy, "ground", 1, lift=True)
     assert episode.chosen == episode.expected == "ground"

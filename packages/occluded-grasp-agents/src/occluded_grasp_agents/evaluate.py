@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Callable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -12,11 +11,11 @@ from typing import Any
 import gymnasium
 import numpy as np
 
+from occluded_grasp_agents.media import VIDEO_SUFFIXES, write_video
+from occluded_grasp_agents.rollout import ActFn, EpisodeEnd, run_episode
+
 #: Evaluation episodes use seeds from here on, apart from any training seed.
 EVAL_SEED_BASE = 1_000_000
-VIDEO_SUFFIXES = (".mp4", ".gif")
-
-ActFn = Callable[[Mapping[str, np.ndarray]], np.ndarray]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -36,6 +35,28 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
 
 
 @dataclass(frozen=True)
+class Rate:
+    """``hits`` of ``n`` as a rate with its 95 % Wilson interval."""
+
+    hits: int
+    n: int
+
+    @property
+    def rate(self) -> float:
+        return self.hits / self.n
+
+    @property
+    def ci95(self) -> tuple[float, float]:
+        return wilson_interval(self.hits, self.n)
+
+    @classmethod
+    def of(cls, flags: Iterable[bool | None]) -> Rate | None:
+        """The rate of the True flags among the non-None ones; None if every flag is None."""
+        known = [bool(f) for f in flags if f is not None]
+        return cls(sum(known), len(known)) if known else None
+
+
+@dataclass(frozen=True)
 class EpisodeResult:
     seed: int
     success: bool
@@ -45,6 +66,8 @@ class EpisodeResult:
     rot_diff_deg: float
     lift_success: bool | None
     occlusion_type: int
+    #: The episode was cut short by a physics blow-up (then never a success nor a lift).
+    physics_error: bool = False
 
 
 @dataclass(frozen=True)
@@ -55,22 +78,42 @@ class EvalSummary:
     mean_final_reward: float
     lift_rate: float | None
     lift_ci95: tuple[float, float] | None
+    physics_errors: int = 0
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
 
 
-def summarize(results: list[EpisodeResult]) -> EvalSummary:
-    n = len(results)
-    wins = sum(r.success for r in results)
-    lifts = [r.lift_success for r in results if r.lift_success is not None]
+def summarize(results: Sequence[EpisodeResult]) -> EvalSummary:
+    if not results:
+        raise ValueError("no episodes to summarize")
+    success = Rate.of(r.success for r in results)
+    lift = Rate.of(r.lift_success for r in results)
+    assert success is not None
     return EvalSummary(
-        episodes=n,
-        success_rate=wins / n,
-        success_ci95=wilson_interval(wins, n),
+        episodes=len(results),
+        success_rate=success.rate,
+        success_ci95=success.ci95,
         mean_final_reward=float(np.mean([r.final_reward for r in results])),
-        lift_rate=(sum(lifts) / len(lifts)) if lifts else None,
-        lift_ci95=wilson_interval(sum(lifts), len(lifts)) if lifts else None,
+        lift_rate=lift.rate if lift else None,
+        lift_ci95=lift.ci95 if lift else None,
+        physics_errors=sum(r.physics_error for r in results),
+    )
+
+
+def episode_result(end: EpisodeEnd, *, lift: bool) -> EpisodeResult:
+    """What an evaluation records of one finished episode."""
+    info = end.final_info
+    return EpisodeResult(
+        seed=end.seed,
+        success=bool(info["is_success"]),
+        final_reward=end.final_reward,
+        occlusion_penalty=float(info["occlusion_penalty"]),
+        pos_diff_cm=float(info["pos_diff"]),
+        rot_diff_deg=float(info["rot_diff"]),
+        lift_success=bool(info["lift_success"]) if lift else None,
+        occlusion_type=int(info["occlusion_type"]),
+        physics_error=end.physics_error,
     )
 
 
@@ -103,47 +146,17 @@ def run_episodes(
     if ranges:
         env.unwrapped.set_randomization_ranges(dict(ranges))  # type: ignore[attr-defined]
     frames: list[np.ndarray] = []
-    results = []
+
+    def record(*_: Any) -> None:
+        frames.append(np.asarray(env.render()))
+
+    hooks = {"on_reset": record, "on_step": record} if video is not None else {}
     try:
-        for i in range(episodes):
-            obs, info = env.reset(seed=seed_base + i)
-            if video is not None:
-                frames.append(np.asarray(env.render()))
-            done = False
-            reward = 0.0
-            while not done:
-                obs, reward_value, terminated, truncated, info = env.step(act(obs))
-                reward = float(reward_value)
-                done = terminated or truncated
-                if video is not None:
-                    frames.append(np.asarray(env.render()))
-            results.append(
-                EpisodeResult(
-                    seed=seed_base + i,
-                    success=bool(info["is_success"]),
-                    final_reward=reward,
-                    occlusion_penalty=float(info["occlusion_penalty"]),
-                    pos_diff_cm=float(info["pos_diff"]),
-                    rot_diff_deg=float(info["rot_diff"]),
-                    lift_success=bool(info["lift_success"]) if lift else None,
-                    occlusion_type=int(info["occlusion_type"]),
-                )
-            )
+        results = [
+            episode_result(run_episode(env, act, seed_base + i, **hooks), lift=lift) for i in range(episodes)
+        ]
     finally:
         env.close()
     if video is not None:
         write_video(Path(video), frames)
     return results
-
-
-def write_video(path: Path, frames: list[np.ndarray], fps: int = 4) -> None:
-    """MP4 or GIF by suffix, written to a temporary sibling and renamed."""
-    import imageio.v3 as iio
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
-    if path.suffix.lower() == ".gif":
-        iio.imwrite(tmp, np.stack(frames), duration=1000 / fps, loop=0, extension=".gif")
-    else:
-        iio.imwrite(tmp, np.stack(frames), fps=fps, extension=".mp4")
-    os.replace(tmp, path)

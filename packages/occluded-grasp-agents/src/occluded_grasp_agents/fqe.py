@@ -15,7 +15,7 @@ so we use it and step the critics' optimizer only. The critics start from the tr
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -26,10 +26,12 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.objectives import SoftUpdate, TD3Loss, ValueEstimators
+from torchrl.objectives.value.functional import reward2go
 
 from occluded_grasp_agents.checkpoint import critic_state_dict
 from occluded_grasp_agents.models import OBSERVATION_KEYS
 from occluded_grasp_agents.policy import LoadedPolicy
+from occluded_grasp_agents.rollout import Transition, run_episode
 
 
 @dataclass(frozen=True)
@@ -82,24 +84,23 @@ def collect_rollouts(
     def add(key: str, value: Any) -> None:
         rows.setdefault(key, []).append(np.asarray(value, dtype=np.float32))
 
+    def record(episode: int) -> Callable[[Transition], None]:
+        def on_step(t: Transition) -> None:
+            for key in OBSERVATION_KEYS:
+                add(key, t.observation[key])
+                add(f"next_{key}", t.next_observation[key])
+            add("action", t.action)
+            add("reward", [t.reward])
+            add("done", [t.terminated or t.truncated])
+            add("terminated", [t.terminated])
+            add("episode", episode)
+            add("step", t.step)
+
+        return on_step
+
     try:
         for episode in range(episodes):
-            obs, _ = env.reset(seed=seed_base + episode)
-            done, step = False, 0
-            while not done:
-                action = policy.act(obs)
-                next_obs, reward, terminated, truncated, _ = env.step(action)
-                done = bool(terminated or truncated)
-                for key in OBSERVATION_KEYS:
-                    add(key, obs[key])
-                    add(f"next_{key}", next_obs[key])
-                add("action", action)
-                add("reward", [reward])
-                add("done", [done])
-                add("terminated", [bool(terminated)])
-                add("episode", episode)
-                add("step", step)
-                obs, step = next_obs, step + 1
+            run_episode(env, policy.act, seed_base + episode, on_step=record(episode))
     finally:
         env.close()
     data = {key: torch.from_numpy(np.stack(values)) for key, values in rows.items()}
@@ -186,14 +187,13 @@ def fit_critics(policy: LoadedPolicy, transitions: TensorDictBase, config: FQECo
 
 
 def discounted_returns(transitions: TensorDictBase, gamma: float) -> torch.Tensor:
-    """Per transition, the discounted sum of the rewards to the end of its episode (no bootstrap)."""
-    reward = transitions["next", "reward"].reshape(-1)
+    """Per transition, the discounted sum of the rewards to the end of its episode (no bootstrap).
+
+    Episodes are told apart by their ``episode`` index (each ends where the next begins), so a
+    rollout's own ``done`` flags need not mark every end.
+    """
+    reward = transitions["next", "reward"].reshape(-1, 1)
     episode = transitions["episode"].reshape(-1)
-    out = torch.zeros_like(reward)
-    running = 0.0
-    for i in range(reward.shape[0] - 1, -1, -1):
-        if i == reward.shape[0] - 1 or episode[i + 1] != episode[i]:
-            running = 0.0
-        running = float(reward[i]) + gamma * running
-        out[i] = running
-    return out
+    last = torch.ones_like(episode, dtype=torch.bool)
+    last[:-1] = episode[1:] != episode[:-1]
+    return reward2go(reward, last.unsqueeze(-1), gamma, time_dim=-2).reshape(-1)

@@ -117,7 +117,8 @@ class OccludedGraspEnv(GoalEnv):
     ## Episode End
 
     ``terminated`` is always False. The registered ids truncate after 40 steps. A physics blow-up
-    truncates at once with ``info["physics_error"] = True``; the next reset recovers.
+    truncates at once with ``info["physics_error"] = True``, ``is_success`` and ``lift_success`` False,
+    and the last good observation; the next reset recovers.
 
     ``info["is_success"]``: no penalty, grip-site distance < 3 cm and rotation < 10°.
 
@@ -243,6 +244,7 @@ class OccludedGraspEnv(GoalEnv):
         self._current_type: OcclusionType = self.occlusion_types[0]
         self._goal = np.zeros(7)
         self._steps = 0
+        self._lift_blew_up = False
         self._last_obs: dict[str, FloatArray] | None = None
         self._last_info: dict[str, Any] = {}
         first = self.randomizations[self._current_type]
@@ -420,20 +422,36 @@ class OccludedGraspEnv(GoalEnv):
         error = self._simulate(self.n_substeps // self._control_substeps)
         self._steps += 1
         if error:
-            obs, info = self._last_obs, dict(self._last_info)
-            info["physics_error"] = np.bool_(True)
-            if self.lift_at_end:
-                info["lift_success"] = np.bool_(False)
-            return _copy_obs(obs), float(info["_reward"]), False, True, _public(info)
+            return self._failed_step()
         obs = self._observe()
         info = self._info(obs, physics_error=False)
         if self.lift_at_end and self._steps >= self.horizon:
-            info["lift_success"] = np.bool_(self.grasp_and_lift())
+            lifted = self.grasp_and_lift()
+            if self._lift_blew_up:
+                return self._failed_step(obs, info)
+            info["lift_success"] = np.bool_(lifted)
         self._update_target()
         self._last_obs, self._last_info = obs, info
         if self.render_mode == "human":
             self.render()
         return _copy_obs(obs), float(info["_reward"]), False, False, _public(info)
+
+    def _failed_step(
+        self, obs: Mapping[str, FloatArray] | None = None, info: Mapping[str, Any] | None = None
+    ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+        """Truncate after a blow-up: the last good observation, and never a success or a lift.
+
+        The physics state was reset, so nothing about the box can be trusted any more; the
+        previous step's success must not leak into this one (an evaluation would count it).
+        """
+        assert self._last_obs is not None
+        obs = self._last_obs if obs is None else obs
+        failed = dict(self._last_info if info is None else info)
+        failed["physics_error"] = np.bool_(True)
+        failed["is_success"] = np.bool_(False)
+        if self.lift_at_end:
+            failed["lift_success"] = np.bool_(False)
+        return _copy_obs(obs), float(failed["_reward"]), False, True, _public(failed)
 
     def _validate_action(self, action: Any) -> FloatArray:
         try:
@@ -469,7 +487,8 @@ class OccludedGraspEnv(GoalEnv):
         The fingers close with their saturated 20 N servos while the arm holds its pose (1 s),
         then the grip-site goal moves up and slightly back over 1.5 s and is held for 1 s. The
         pose goal is held between control updates, unlike the original, which re-targeted it to
-        the current pose every millisecond (quirks Q3/Q4).
+        the current pose every millisecond (quirks Q3/Q4). A blow-up during the lift returns
+        False; the step that ran it then reports ``physics_error`` and no success.
         """
         model, data, ids = self._md()
         ticks = self.n_substeps // self._control_substeps
@@ -483,8 +502,10 @@ class OccludedGraspEnv(GoalEnv):
             (ramp, lambda t: start + lift * min(1.0, (t + 1) / ramp)),
             (2 * ticks, lambda t: start + lift),
         )
+        self._lift_blew_up = False
         for count, goal_at in phases:
             if self._simulate(count, goal_at):
+                self._lift_blew_up = True
                 return False
         rest_z = self._episode["table_offset_z"] + 0.5 * self._object_size[2]
         return bool(data.xpos[ids.object_body, 2] - rest_z >= LIFT_HEIGHT)

@@ -31,14 +31,17 @@ from occluded_grasp_agents.io import (
     write_folder_atomically,
     write_json,
 )
+from policy_selector.scenarios import SCENARIOS, SINGLE_TYPE_SCENARIOS
 
 #: Calibration rollouts use reset seeds from here on, apart from training and evaluation seeds.
 CALIBRATION_SEED_BASE: Final = 3_000_000
 #: The scenarios a calibration covers by default: every occlusion type the selector faces.
-CALIBRATION_SCENARIOS: Final = ("ground", "side", "none")
+CALIBRATION_SCENARIOS: Final = SINGLE_TYPE_SCENARIOS
 CALIBRATION_FILE: Final = "calibration.json"
-#: The calibration shipped for the pretrained ``ground`` and ``side`` policies.
-SHIPPED_DIR: Final = "calibration"
+#: The pretrained policies the shipped calibration belongs to, by the names the selectors expect.
+PRETRAINED_SOURCES: Final[dict[str, str]] = {"ground": "ground", "side": "side"}
+#: The package folder of the calibration shipped for ``PRETRAINED_SOURCES``.
+SHIPPED_DIR: Final = "shipped_calibration"
 
 
 @dataclass(frozen=True)
@@ -69,11 +72,9 @@ def calibrate(
     Returns, per policy name, what ``save_calibration`` writes: the re-fitted ``critic_state``
     and JSON fields describing the fit. The policies' critics are replaced in place.
     """
-    from policy_selector.evaluate import SCENARIOS
-
-    unknown = [s for s in scenarios if s not in SCENARIOS]
+    unknown = [s for s in scenarios if s not in SINGLE_TYPE_SCENARIOS]
     if unknown:
-        raise ValueError(f"scenarios {unknown} unknown; allowed: {list(SCENARIOS)}")
+        raise ValueError(f"scenarios {unknown} unknown; allowed: {list(SINGLE_TYPE_SCENARIOS)}")
     if not scenarios:
         raise ValueError("calibrate needs at least one scenario")
     config = config or FQEConfig()
@@ -203,10 +204,7 @@ def resolve_calibration(value: str, sources: Mapping[str, str | Path]) -> Path |
     if value == "none":
         return None
     if value == "auto":
-        pretrained = {name: str(source) for name, source in sources.items()} == {
-            "ground": "ground",
-            "side": "side",
-        }
+        pretrained = {name: str(source) for name, source in sources.items()} == PRETRAINED_SOURCES
         return shipped_calibration() if pretrained else None
     folder = Path(value)
     if not folder.is_dir():

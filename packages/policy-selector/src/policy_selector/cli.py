@@ -1,4 +1,4 @@
-"""``policy-selector evaluate|calibrate``: run a selector per scenario; re-fit critics for it."""
+"""``policy-selector demo|evaluate|calibrate``: the main job; a selector per scenario; re-fit critics."""
 
 from __future__ import annotations
 
@@ -9,22 +9,60 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from policy_selector.selector_policy import SELECTORS
+from occluded_grasp_agents import load_policy
+from occluded_grasp_agents.fqe import FQEConfig
+from occluded_grasp_agents.io import write_json
+from occluded_grasp_env import CAMERAS
+from policy_selector.calibration import (
+    CALIBRATION_HELP,
+    CALIBRATION_SCENARIOS,
+    CALIBRATION_SEED_BASE,
+    calibrate,
+    describe_calibration,
+    resolve_calibration,
+    save_calibration,
+)
+from policy_selector.demo import run_demo
+from policy_selector.evaluate import format_table, run_scenario, summarize_scenario
+from policy_selector.loading import from_checkpoints
+from policy_selector.scenarios import SCENARIOS, SINGLE_TYPE_SCENARIOS
+from policy_selector.selectors import SELECTORS
 
 
-def main(argv: list[str] | None = None) -> int:
+def _add_policy_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--ground", default="ground", help="ground policy: checkpoint folder or pretrained name"
+    )
+    parser.add_argument(
+        "--side", default="side", help="top-grasp policy: checkpoint folder or pretrained name"
+    )
+
+
+def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.ArgumentParser]]:
     parser = argparse.ArgumentParser(
         prog="policy-selector", description="Choose, per episode, which occluded-grasping policy runs."
     )
     commands = parser.add_subparsers(dest="command", required=True)
+    defaults = argparse.ArgumentDefaultsHelpFormatter
+
+    demo = commands.add_parser(
+        "demo",
+        help="both selectors on the three situations: tables, videos, montage",
+        formatter_class=defaults,
+    )
+    demo.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
+    demo.add_argument("--episodes", type=int, default=10, help="episodes per scenario and selector")
+    _add_policy_arguments(demo)
+    demo.add_argument("--calibration", default="auto", metavar="DIR|auto|none", help=CALIBRATION_HELP)
+    demo.add_argument("--camera", default="sideview", choices=CAMERAS, help="the videos' camera")
+    demo.add_argument("--size", type=int, default=352, help="video frame side in pixels (a multiple of 16)")
+
     evaluate = commands.add_parser(
         "evaluate",
         help="success, lift success, selection accuracy and final reward per scenario",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=defaults,
     )
-    from policy_selector.evaluate import SCENARIOS
-
-    evaluate.add_argument("--selector", choices=SELECTORS, default="size", help="the selection rule")
+    evaluate.add_argument("--selector", choices=list(SELECTORS), default="size", help="the selection rule")
     evaluate.add_argument(
         "--scenario", nargs="+", choices=list(SCENARIOS), default=list(SCENARIOS), help="scenarios to run"
     )
@@ -32,12 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         "--episodes", type=int, default=100, help="episodes per scenario (seeds 1000000 + i)"
     )
     evaluate.add_argument("--lift", action="store_true", help="grasp and lift after the last step")
-    evaluate.add_argument(
-        "--ground", default="ground", help="ground policy: checkpoint folder or pretrained name"
-    )
-    evaluate.add_argument(
-        "--side", default="side", help="top-grasp policy: checkpoint folder or pretrained name"
-    )
+    _add_policy_arguments(evaluate)
     evaluate.add_argument(
         "--env-kwargs",
         type=json.loads,
@@ -46,66 +79,85 @@ def main(argv: list[str] | None = None) -> int:
     )
     evaluate.add_argument("--video", type=Path, metavar="DIR", help="write DIR/<scenario>.mp4")
     evaluate.add_argument("--json", type=Path, metavar="FILE", help="write summaries and every episode here")
-    from policy_selector.calibration import CALIBRATION_HELP
-
     evaluate.add_argument("--calibration", default="auto", metavar="DIR|auto|none", help=CALIBRATION_HELP)
-    calibrate = commands.add_parser(
+
+    fit = commands.add_parser(
         "calibrate",
         help="re-fit each policy's critics on every scenario (for the Q-value rule)",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=defaults,
     )
-    from policy_selector.calibration import CALIBRATION_SCENARIOS, CALIBRATION_SEED_BASE
-
-    calibrate.add_argument("--out", type=Path, required=True, help="write OUT/<policy>/ here")
-    calibrate.add_argument("--ground", default="ground", help="ground policy: folder or pretrained name")
-    calibrate.add_argument("--side", default="side", help="top-grasp policy: folder or pretrained name")
-    calibrate.add_argument(
+    fit.add_argument("--out", type=Path, required=True, help="write OUT/<policy>/ here")
+    _add_policy_arguments(fit)
+    fit.add_argument(
         "--scenario",
         nargs="+",
-        choices=[s for s in SCENARIOS if s != "mixed"],
+        choices=list(SINGLE_TYPE_SCENARIOS),
         default=list(CALIBRATION_SCENARIOS),
         help="scenarios whose rollouts the critics are fitted on",
     )
-    calibrate.add_argument(
+    fit.add_argument(
         "--episodes",
         type=int,
         default=100,
         help=f"rollouts per policy and scenario (seeds {CALIBRATION_SEED_BASE} + i)",
     )
-    calibrate.add_argument("--updates", type=int, default=20_000, help="critic gradient steps per policy")
-    calibrate.add_argument("--seed", type=int, default=0, help="torch seed of the fit")
-    calibrate.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
+    fit.add_argument("--updates", type=int, default=20_000, help="critic gradient steps per policy")
+    fit.add_argument("--seed", type=int, default=0, help="torch seed of the fit")
+    fit.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
+    return parser, {"demo": demo, "evaluate": evaluate, "calibrate": fit}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser, subcommands = build_parser()
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
-    if args.command == "calibrate":
-        return _calibrate(calibrate, args)
+    sub = subcommands[args.command]
     if args.episodes < 1:
-        evaluate.error(f"--episodes {args.episodes}: must be >= 1")
-    if not isinstance(args.env_kwargs, dict):
-        evaluate.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
-    from policy_selector.calibration import describe_calibration, resolve_calibration
-    from policy_selector.evaluate import format_table, run_scenario, summarize_scenario
-    from policy_selector.selector_policy import SelectorPolicy
-
+        sub.error(f"--episodes {args.episodes}: must be >= 1")
     try:
-        sources = {"ground": args.ground, "side": args.side}
-        calibration = resolve_calibration(args.calibration, sources)
-        print(f"critics: {describe_calibration(calibration)}")
-        policy = SelectorPolicy.from_checkpoints(args.selector, sources, calibration=calibration)
-        summaries, episodes = [], {}
-        for scenario in args.scenario:
-            video = args.video / f"{scenario}.mp4" if args.video is not None else None
-            results = run_scenario(
-                policy, scenario, args.episodes, lift=args.lift, video=video, env_kwargs=args.env_kwargs
-            )
-            summaries.append(summarize_scenario(scenario, results))
-            episodes[scenario] = [asdict(r) for r in results]
+        if args.command == "demo":
+            return _demo(sub, args)
+        if args.command == "calibrate":
+            return _calibrate(args)
+        return _evaluate(sub, args)
     except (FileNotFoundError, ValueError) as err:
-        evaluate.error(str(err))
+        sub.error(str(err))
+
+
+def _demo(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    if args.size % 16 or not 64 <= args.size <= 1280:
+        parser.error(f"--size {args.size}: must be a multiple of 16 within [64, 1280]")
+    sources = {"ground": args.ground, "side": args.side}
+    calibration = resolve_calibration(args.calibration, sources)
+    print(f"critics for the Q-value rule: {describe_calibration(calibration)}")
+    run_demo(
+        args.out,
+        sources=sources,
+        calibration=calibration,
+        episodes=args.episodes,
+        camera=args.camera,
+        size=args.size,
+    )
+    return 0
+
+
+def _evaluate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    if not isinstance(args.env_kwargs, dict):
+        parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    sources = {"ground": args.ground, "side": args.side}
+    calibration = resolve_calibration(args.calibration, sources)
+    print(f"critics: {describe_calibration(calibration)}")
+    policy = from_checkpoints(args.selector, sources, calibration=calibration)
+    summaries, episodes = [], {}
+    for scenario in args.scenario:
+        video = args.video / f"{scenario}.mp4" if args.video is not None else None
+        results = run_scenario(
+            policy, scenario, args.episodes, lift=args.lift, video=video, env_kwargs=args.env_kwargs
+        )
+        summaries.append(summarize_scenario(scenario, results))
+        episodes[scenario] = [asdict(r) for r in results]
     print(format_table(args.selector, summaries))
     if args.json is not None:
-        from occluded_grasp_agents.io import write_json
-
         payload: dict[str, Any] = {
             "selector": args.selector,
             "policies": sources,
@@ -119,27 +171,20 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _calibrate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    if args.episodes < 1:
-        parser.error(f"--episodes {args.episodes}: must be >= 1")
+def _calibrate(args: argparse.Namespace) -> int:
     import torch
-
-    from occluded_grasp_agents import load_policy
-    from occluded_grasp_agents.fqe import FQEConfig
-    from policy_selector.calibration import calibrate, save_calibration
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    try:
-        config = FQEConfig(updates=args.updates, seed=args.seed)
-        policies = {"ground": load_policy(args.ground), "side": load_policy(args.side)}
-        records = calibrate(
-            policies, scenarios=args.scenario, episodes=args.episodes, config=config, log=print
-        )
-    except (FileNotFoundError, ValueError) as err:
-        parser.error(str(err))
+    config = FQEConfig(updates=args.updates, seed=args.seed)
+    policies = {"ground": load_policy(args.ground), "side": load_policy(args.side)}
+    records = calibrate(policies, scenarios=args.scenario, episodes=args.episodes, config=config, log=print)
     for record in records.values():
         record["sources"] = {"ground": str(args.ground), "side": str(args.side)}
     save_calibration(args.out, records)
     print(f"wrote {', '.join(str(args.out / name) for name in records)}")
     return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

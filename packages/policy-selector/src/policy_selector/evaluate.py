@@ -1,8 +1,8 @@
 """Evaluating a selector over scenarios: the DeepRob report's Tables II/III for our system.
 
-Each scenario is one registered env (``mixed`` draws the occlusion type per episode). An episode
-records which policy the selector chose, which one it should have chosen (the ground policy for
-ground occlusion, the top-grasp policy otherwise), success, lift success and the final reward.
+Each scenario is one registered env (:mod:`policy_selector.scenarios`). An episode records which
+policy the selector chose, which one it should have chosen, success, lift success, the final
+reward and whether the physics blew up.
 """
 
 from __future__ import annotations
@@ -11,23 +11,19 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Final
+from typing import Any
 
 import gymnasium
 import numpy as np
 
-from occluded_grasp_agents.evaluate import EVAL_SEED_BASE, wilson_interval, write_video
+from occluded_grasp_agents.evaluate import EVAL_SEED_BASE, Rate
+from occluded_grasp_agents.media import write_video
+from occluded_grasp_agents.rollout import run_episode
 from occluded_grasp_env import OCCLUSION_TYPES
+from policy_selector.scenarios import SCENARIOS, check_scenario, expected_policy
 from policy_selector.selector_policy import SelectorPolicy
 
-SCENARIOS: Final[dict[str, str]] = {
-    "ground": "OccludedGrasp-Ground-v0",
-    "side": "OccludedGrasp-Side-v0",
-    "none": "OccludedGrasp-None-v0",
-    "mixed": "OccludedGrasp-Mixed-v0",
-}
-#: The policy that should serve each occlusion type (the report's pairing).
-EXPECTED_POLICY: Final[dict[str, str]] = {"ground": "ground", "side": "side", "none": "side"}
+__all__ = ["SCENARIOS", "ScenarioSummary", "SelectorEpisode", "run_scenario", "summarize_scenario"]
 
 
 @dataclass(frozen=True)
@@ -40,6 +36,8 @@ class SelectorEpisode:
     success: bool
     lift_success: bool | None
     final_reward: float
+    #: The episode was cut short by a physics blow-up (then never a success nor a lift).
+    physics_error: bool = False
 
 
 @dataclass(frozen=True)
@@ -55,6 +53,7 @@ class ScenarioSummary:
     gave_up: int
     mean_final_reward: float
     final_reward_ci95: tuple[float, float]
+    physics_errors: int = 0
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -99,8 +98,7 @@ def run_scenario(
     With ``video``, the first ``video_episodes`` episodes (all by default) are rendered, captioned
     with the chosen policy, and written there; ``frames``, if given, receives the same frames.
     """
-    if scenario not in SCENARIOS:
-        raise ValueError(f"scenario={scenario!r}; allowed: {list(SCENARIOS)}")
+    env_id = check_scenario(scenario)
     if episodes < 1:
         raise ValueError(f"episodes={episodes} must be >= 1")
     kwargs = {**shared_env_kwargs(policy), **(env_kwargs or {})}
@@ -108,36 +106,36 @@ def run_scenario(
         kwargs["lift_at_end"] = True
     if video is not None:
         kwargs.update(render_mode="rgb_array", camera=camera, width=size, height=size)
-    env = gymnasium.make(SCENARIOS[scenario], **kwargs)
+    env = gymnasium.make(env_id, **kwargs)
     recorded: list[np.ndarray] = [] if frames is None else frames
     to_record = episodes if video_episodes is None else video_episodes
     results: list[SelectorEpisode] = []
+
+    def reset(_: object, info: Mapping[str, Any]) -> None:
+        policy.reset(info)
+
     try:
         for i in range(episodes):
-            obs, info = env.reset(seed=seed_base + i)
-            policy.reset(info)
-            occlusion = OCCLUSION_TYPES[int(info["occlusion_type"])]
-            record = video is not None and i < to_record
-            done, reward, step = False, 0.0, 0
-            while not done:
-                action = policy.act(obs)  # the first call makes the selector's decision
-                label = f"{scenario} #{i}: {policy.chosen}"
-                if record and step == 0:
-                    recorded.append(caption(np.asarray(env.render()), label))
-                obs, reward_value, terminated, truncated, info = env.step(action)
-                reward, done, step = float(reward_value), terminated or truncated, step + 1
-                if record:
-                    recorded.append(caption(np.asarray(env.render()), label))
+            if video is not None and i < to_record:
+                camera_man = _CaptionedFrames(env, policy, f"{scenario} #{i}", recorded)
+                end = run_episode(
+                    env, camera_man.act, seed_base + i, on_reset=reset, on_step=camera_man.on_step
+                )
+            else:
+                end = run_episode(env, policy.act, seed_base + i, on_reset=reset)
+            info = end.final_info
+            occlusion = OCCLUSION_TYPES[int(end.reset_info["occlusion_type"])]
             results.append(
                 SelectorEpisode(
-                    seed=seed_base + i,
+                    seed=end.seed,
                     occlusion=occlusion,
                     chosen=policy.chosen,
-                    expected=EXPECTED_POLICY[occlusion],
+                    expected=expected_policy(occlusion),
                     reason=policy.reason,
                     success=bool(info["is_success"]),
                     lift_success=bool(info["lift_success"]) if lift else None,
-                    final_reward=reward,
+                    final_reward=end.final_reward,
+                    physics_error=end.physics_error,
                 )
             )
     finally:
@@ -147,26 +145,49 @@ def run_scenario(
     return results
 
 
+class _CaptionedFrames:
+    """Renders an episode's frames, each captioned with the policy the selector has chosen."""
+
+    def __init__(
+        self, env: gymnasium.Env[Any, Any], policy: SelectorPolicy, title: str, frames: list[np.ndarray]
+    ) -> None:
+        self.env, self.policy, self.title, self.frames = env, policy, title, frames
+
+    def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
+        first = self.policy.decision is None
+        action = self.policy.act(observation)  # the first call makes the selector's decision
+        if first:
+            self.frames.append(self._frame())
+        return action
+
+    def on_step(self, _: object) -> None:
+        self.frames.append(self._frame())
+
+    def _frame(self) -> np.ndarray:
+        return caption(np.asarray(self.env.render()), f"{self.title}: {self.policy.chosen}")
+
+
 def summarize_scenario(scenario: str, results: Sequence[SelectorEpisode]) -> ScenarioSummary:
-    n = len(results)
-    if n == 0:
+    if not results:
         raise ValueError("no episodes to summarize")
-    wins = sum(r.success for r in results)
-    right = sum(r.chosen == r.expected for r in results)
-    lifts = [r.lift_success for r in results if r.lift_success is not None]
+    success = Rate.of(r.success for r in results)
+    right = Rate.of(r.chosen == r.expected for r in results)
+    lift = Rate.of(r.lift_success for r in results)
+    assert success is not None and right is not None
     rewards = np.array([r.final_reward for r in results])
     return ScenarioSummary(
         scenario=scenario,
-        episodes=n,
-        success_rate=wins / n,
-        success_ci95=wilson_interval(wins, n),
-        lift_rate=sum(lifts) / len(lifts) if lifts else None,
-        lift_ci95=wilson_interval(sum(lifts), len(lifts)) if lifts else None,
-        selection_accuracy=right / n,
-        selection_ci95=wilson_interval(right, n),
+        episodes=len(results),
+        success_rate=success.rate,
+        success_ci95=success.ci95,
+        lift_rate=lift.rate if lift else None,
+        lift_ci95=lift.ci95 if lift else None,
+        selection_accuracy=right.rate,
+        selection_ci95=right.ci95,
         gave_up=sum(r.chosen is None for r in results),
         mean_final_reward=float(rewards.mean()),
         final_reward_ci95=mean_interval(rewards),
+        physics_errors=sum(r.physics_error for r in results),
     )
 
 

@@ -1,17 +1,18 @@
-"""``SelectorPolicy``: several policies behind the one ``Policy`` interface."""
+"""``SelectorPolicy``: several policies behind the one ``Policy`` interface.
+
+Pure: it knows no env, checkpoint or file; :mod:`policy_selector.loading` builds one from
+checkpoints or the pretrained policies.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from policy_selector.protocol import Policy
-from policy_selector.selectors import Decision, OracleSelector, QValueSelector, Selector, SizeSelector
-
-SELECTORS = ("size", "qvalue", "oracle")
+from policy_selector.selectors import Decision, Selector
 
 
 class SelectorPolicy:
@@ -68,53 +69,3 @@ class SelectorPolicy:
         if name is None:
             raise ValueError(f"no policy chosen ({self.reason}); call act() after reset() first")
         return self.policies[name].q_value(observation, action)
-
-    @classmethod
-    def from_pretrained(cls, selector: str, *, calibrated: bool = True) -> SelectorPolicy:
-        """Over the pretrained ``ground`` and ``side`` policies of occluded-grasp-agents.
-
-        With ``calibrated`` (the default), their critics are the shipped re-fit on all three
-        scenarios (``policy_selector.calibration``), which the Q-value rule needs; the actions
-        are the same either way.
-        """
-        from occluded_grasp_agents import pretrained_names
-        from policy_selector.calibration import shipped_calibration
-
-        missing = [n for n in ("ground", "side") if n not in pretrained_names()]
-        if missing:
-            raise FileNotFoundError(
-                f"pretrained policies {missing} are not shipped with this occluded-grasp-agents; "
-                f"available: {pretrained_names()}"
-            )
-        return cls.from_checkpoints(
-            selector,
-            {"ground": "ground", "side": "side"},
-            calibration=shipped_calibration() if calibrated else None,
-        )
-
-    @classmethod
-    def from_checkpoints(
-        cls, selector: str, sources: Mapping[str, str | Path], *, calibration: Path | None = None
-    ) -> SelectorPolicy:
-        """Over ``load_policy(source)`` for each name (a checkpoint folder or a pretrained name).
-
-        ``calibration``: a folder written by ``policy-selector calibrate`` whose critics replace
-        the trained ones (checked to belong to the same actors).
-        """
-        from occluded_grasp_agents import load_policy
-        from policy_selector.calibration import apply_calibration
-
-        policies = {name: load_policy(source) for name, source in sources.items()}
-        if calibration is not None:
-            apply_calibration(policies, calibration)
-        return cls(policies, make_selector(selector))
-
-
-def make_selector(name: str) -> Selector:
-    if name == "size":
-        return SizeSelector()
-    if name == "qvalue":
-        return QValueSelector()
-    if name == "oracle":
-        return OracleSelector()
-    raise ValueError(f"selector={name!r}; allowed: {list(SELECTORS)}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Final, Protocol
 
 import numpy as np
 
@@ -13,6 +13,9 @@ from policy_selector.protocol import Policy
 
 #: The Panda gripper's full opening (finger inner faces at ±0.04 m).
 GRIPPER_OPENING = 0.08
+#: The policy that should serve each occlusion type (the DeepRob report's pairing): the ground
+#: policy for ground occlusion, the top-grasp policy otherwise.
+POLICY_FOR_OCCLUSION: Final[dict[str, str]] = {"ground": "ground", "side": "side", "none": "side"}
 
 
 @dataclass(frozen=True)
@@ -132,7 +135,7 @@ class OracleSelector(_DecideOnce):
     """Uses the true occlusion type from ``info`` (the evaluation reference, not a real selector)."""
 
     def __init__(self, by_type: Mapping[str, str] | None = None) -> None:
-        self.by_type = dict(by_type or {"ground": "ground", "side": "side", "none": "side"})
+        self.by_type = dict(by_type or POLICY_FOR_OCCLUSION)
         unknown = sorted(set(self.by_type) - set(OCCLUSION_TYPES))
         if unknown:
             raise ValueError(f"unknown occlusion types {unknown}; allowed: {list(OCCLUSION_TYPES)}")
@@ -145,3 +148,19 @@ class OracleSelector(_DecideOnce):
         if name is None:
             return Decision(None, f"no policy for occlusion {kind!r}")
         return Decision(name, f"true occlusion type {kind!r}")
+
+
+#: Selector name → class, for command lines and :func:`make_selector`.
+SELECTORS: Final[dict[str, type[SizeSelector | QValueSelector | OracleSelector]]] = {
+    "size": SizeSelector,
+    "qvalue": QValueSelector,
+    "oracle": OracleSelector,
+}
+
+
+def make_selector(name: str) -> Selector:
+    """The selector registered as ``name`` (see ``SELECTORS``), with its default settings."""
+    try:
+        return SELECTORS[name]()
+    except KeyError:
+        raise ValueError(f"selector={name!r}; allowed: {list(SELECTORS)}") from None
