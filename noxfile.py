@@ -22,6 +22,8 @@ PACKAGES = [
     ROOT / "packages" / "policy-selector",
 ]
 SOURCES = [str(p / "src") for p in PACKAGES]
+#: Maintainers' commands, benchmarks and the experiments' one-off tools: linted and type-checked too.
+TOOLS = [str(ROOT / folder) for folder in ("scripts", "benchmarks", "experiments")]
 TEST_EXTRAS = ["pytest", "hypothesis", "stable-baselines3"]
 ENV = {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "PYTHONWARNINGS": "default"}
 
@@ -99,7 +101,7 @@ def lint(session: nox.Session) -> None:
 def typecheck(session: nox.Session) -> None:
     """mypy over every package's sources."""
     install_project(session, "mypy", *TEST_EXTRAS)
-    session.run("mypy", *SOURCES, "scripts", env=ENV)
+    session.run("mypy", *SOURCES, *TOOLS, env=ENV)
 
 
 @nox.session(python="3.11")
@@ -107,16 +109,16 @@ def demo(session: nox.Session) -> None:
     """The main job: both selectors over the pretrained policies on the three situations, to out/demo."""
     install_project(session)
     out = session.posargs[0] if session.posargs else str(ROOT / "out" / "demo")
-    session.run("python", str(ROOT / "scripts" / "selector_demo.py"), "--out", out, env=ENV)
+    session.run("policy-selector", "demo", "--out", out, env=ENV)
 
 
 @nox.session(python="3.11")
 def bench(session: nox.Session) -> None:
     """Benchmarks (never in CI): env throughput vs the physics floor; training loop vs bare loops."""
     install_project(session)
-    session.run("python", str(ROOT / "scripts" / "bench_env.py"), env=ENV)
-    session.run("python", str(ROOT / "scripts" / "check_physics.py"), env=ENV)
-    session.run("python", str(ROOT / "scripts" / "bench_agents.py"), *session.posargs, env=ENV)
+    session.run("python", str(ROOT / "benchmarks" / "bench_env.py"), env=ENV)
+    session.run("python", str(ROOT / "benchmarks" / "check_physics.py"), env=ENV)
+    session.run("python", str(ROOT / "benchmarks" / "bench_agents.py"), *session.posargs, env=ENV)
 
 
 @nox.session(python="3.11")

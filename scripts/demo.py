@@ -1,6 +1,6 @@
 """Roll out each occluded-grasping task with a scripted controller: videos, a montage, a table.
 
-The env-only rollout (the README's main job is ``scripts/selector_demo.py``, with the trained
+The env-only rollout (the README's main job is ``policy-selector demo``, with the trained
 policies): a scripted *reach-the-goal* controller drives the gripper straight to the goal grasp.
 That solves the unoccluded task and shows why the occluded ones need more than reaching: the
 goal grasp there intersects the bin floor or wall, so the gripper stops against it.
@@ -11,7 +11,6 @@ goal grasp there intersects the bin floor or wall, so the gripper stops against 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -19,10 +18,11 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium
-import imageio.v3 as iio
 import numpy as np
-from _demo_options import add_video_arguments, atomic_path, check_video_arguments
 
+from occluded_grasp_agents.io import write_json
+from occluded_grasp_agents.media import write_png, write_video
+from occluded_grasp_env import CAMERAS
 from occluded_grasp_env.scripted import reach_goal_action
 
 SCENARIOS = ("Ground", "Side", "None")
@@ -51,11 +51,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder")
     parser.add_argument("--episodes", type=int, default=1, help="episodes per scenario (>= 1)")
-    add_video_arguments(parser)
+    parser.add_argument("--camera", default="sideview", choices=CAMERAS)
+    parser.add_argument("--size", type=int, default=352, help="frame side in pixels (a multiple of 16)")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
-    check_video_arguments(parser, args)
+    if args.size % 16 or not 64 <= args.size <= 1280:
+        parser.error(f"--size {args.size}: must be a multiple of 16 within [64, 1280]")
     os.environ.setdefault("MUJOCO_GL", "egl")
     args.out.mkdir(parents=True, exist_ok=True)
 
@@ -73,8 +75,7 @@ def main(argv: list[str] | None = None) -> int:
             start = time.perf_counter()
             frames, result = run_episode(env, seed=episode)
             video = args.out / f"{name.lower()}_{episode}.mp4"
-            with atomic_path(video) as tmp:
-                iio.imwrite(tmp, np.stack(frames), fps=4, extension=".mp4")
+            write_video(video, frames)
             rows.append(
                 {
                     "scenario": name,
@@ -89,10 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         env.close()
 
     montage = args.out / "montage.png"
-    with atomic_path(montage) as tmp:
-        iio.imwrite(tmp, np.concatenate(stills, axis=0), extension=".png")
-    with atomic_path(args.out / "results.json") as tmp:
-        tmp.write_text(json.dumps(rows, indent=2))
+    write_png(montage, np.concatenate(stills, axis=0))
+    write_json(args.out / "results.json", rows)
     print("Scripted reach-the-goal controller (not a learned policy); success = policy phase, lift after it.")
     print(f"{'scenario':9s} {'ep':>2s} {'success':>7s} {'lift':>5s} {'final reward':>12s} {'penalty':>8s}")
     for r in rows:

@@ -10,10 +10,10 @@ import sys
 from pathlib import Path
 
 import gymnasium
-import imageio.v3 as iio
 import numpy as np
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
+from occluded_grasp_agents.media import write_png
 
 
 def main(out: Path) -> None:
@@ -31,9 +31,7 @@ def main(out: Path) -> None:
         env.reset(seed=0)
         panels.append(np.asarray(env.render()))
         env.close()
-    tmp = out.with_name(f".{out.name}.tmp.png")
-    iio.imwrite(tmp, np.concatenate(panels, axis=1), extension=".png")
-    os.replace(tmp, out)
+    write_png(out, np.concatenate(panels, axis=1))
     print(f"wrote {out}")
 
 

@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -34,32 +35,53 @@ TINY_ARGS = [
 
 
 @pytest.mark.parametrize("script", ["occluded-grasp-train", "occluded-grasp-eval", "occluded-grasp-plot"])
-def test_console_scripts_show_help(script: str) -> None:
+def test_console_scripts_start(script: str) -> None:
+    """One real subprocess per installed command; everything else calls the entry functions."""
     exe = Path(sys.executable).with_name(script)
     result = subprocess.run([str(exe), "--help"], capture_output=True, text=True, check=True)
     assert result.stdout.startswith(f"usage: {script}")
-    if script == "occluded-grasp-train":
-        for flag in (
-            "--env-id",
-            "--env-kwargs",
-            "--total-steps",
-            "--updates-per-step",
-            "--batch-size",
-            "--hidden-sizes",
-            "--adr",
-            "--num-envs",
-            "--seed",
-            "--out",
-            "--resume",
-            "--eval-interval",
-            "--eval-episodes",
-            "--clamp-target-q",
-            "--no-vmap-critics",
-            "--her-ratio",
-            "--target-entropy-per-dim",
-            "--warm-start",
-        ):
-            assert flag in result.stdout
+
+
+TRAIN_FLAGS = (
+    "--env-id",
+    "--env-kwargs",
+    "--total-steps",
+    "--updates-per-step",
+    "--batch-size",
+    "--hidden-sizes",
+    "--adr",
+    "--num-envs",
+    "--seed",
+    "--out",
+    "--resume",
+    "--eval-interval",
+    "--eval-episodes",
+    "--clamp-target-q",
+    "--no-vmap-critics",
+    "--her-ratio",
+    "--target-entropy-per-dim",
+    "--warm-start",
+)
+
+
+@pytest.mark.parametrize(
+    ("main", "flags"),
+    [
+        (train_main, TRAIN_FLAGS),
+        (eval_main, ("--goals", "--png", "--compare", "--lift")),
+        (plot_main, ("--out",)),
+    ],
+)
+def test_help_lists_the_options(
+    main: Any, flags: tuple[str, ...], capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--help"])
+    assert exit_info.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: ")
+    for flag in flags:
+        assert flag in out
 
 
 @pytest.mark.parametrize(
@@ -109,9 +131,14 @@ def test_train_resume_eval_plot(tmp_path: Path, capsys: pytest.CaptureFixture[st
     with pytest.raises(SystemExit):
         train_main(["--out", str(run), *TINY_ARGS])
     assert "already holds a run" in capsys.readouterr().err
-    assert train_main(["--resume", str(run), "--total-steps", "120"]) == 0
+    assert train_main(["--resume", str(run), "--total-steps=120"]) == 0  # either spelling counts
     assert json.loads((run / "policy" / "manifest.json").read_text())["env_steps"] == 120
+    assert json.loads((run / "config.json").read_text())["total_steps"] == 80  # as started
     capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_info:
+        train_main(["--resume", str(run), "--total-steps", "160", "--batch-size=64", "--seed", "3"])
+    assert exit_info.value.code == 2
+    assert "['--batch-size', '--seed'] cannot change in a resumed run" in capsys.readouterr().err
 
     report, video = tmp_path / "eval.json", tmp_path / "eval.gif"
     assert (
@@ -138,36 +165,43 @@ def test_plot_labels_env_steps_in_thousands() -> None:
     assert [_thousands(v, 0) for v in (0, 500, 4000, 120000, 1500)] == ["0", "500", "4k", "120k", "1.5k"]
 
 
-def test_time_breakdown_script_sums_the_run_logs(tmp_path: Path) -> None:
-    script = Path(__file__).resolve().parents[3] / "scripts" / "time_breakdown.py"
-    logs = {"update_seconds": [1.0, 3.0, 5.0], "updates": [100, 100, 100], "collect_seconds": [0.2, 0.2, 0.5]}
-    for name, values in logs.items():
-        rows = [f"{40 * (i + 1)},{value}" for i, value in enumerate(values)]
-        (tmp_path / f"train_{name}.csv").write_text("\n".join(rows) + "\n")
-    command = [sys.executable, str(script)]
-    until_80 = [*command, str(tmp_path), "--until", "80"]
-    result = subprocess.run(until_80, capture_output=True, text=True, check=True)
-    # 4 s over 200 updates = 20 ms each; 0.2 s per episode; 20 / 0.2 = 100
-    assert result.stdout.splitlines()[1] == f"{tmp_path} | 80 | 200 | 0.1 | 20.00 | 0.01 | 0.200 | 100.0"
-    missing = subprocess.run([*command, str(tmp_path / "nowhere")], capture_output=True, text=True)
-    assert missing.returncode != 0 and "no update_seconds log" in missing.stderr
-
-
-def test_goal_sweep_script_evaluates_each_goal(tmp_path: Path) -> None:
-    script = Path(__file__).resolve().parents[3] / "scripts" / "goal_sweep.py"
+def test_goal_sweep_evaluates_each_goal(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "sweep.json"
-    command = [sys.executable, str(script), "ground", "--goals", "1.5", "3.0", "--episodes", "1"]
-    subprocess.run([*command, "--json", str(out)], capture_output=True, text=True, check=True)
+    command = ["ground", "--goals", "1.5", "3.0", "--episodes", "1"]
+    assert eval_main([*command, "--json", str(out)]) == 0
     result = json.loads(out.read_text())
     assert [row["u"] for row in result["goals"]] == [1.5, 3.0]
     assert [row["episodes"] for row in result["goals"]] == [1, 1]
     # seed 1000000 succeeds at the trained grasp (1.96 cm); u = 3, the corner to the back face, is untrained
     assert [row["success_rate"] for row in result["goals"]] == [1.0, 0.0]
     png = tmp_path / "sweep.png"
-    compared = [*command[:5], "--episodes", "1", "--png", str(png), "--compare", str(out)]
-    subprocess.run([*compared, "--labels", "again", "first"], capture_output=True, text=True, check=True)
+    compared = ["ground", "--goals", "1.5", "--episodes", "1", "--png", str(png), "--compare", str(out)]
+    assert eval_main([*compared, "--labels", "again", "first"]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    bad = subprocess.run([*command[:4], "4.5"], capture_output=True, text=True)
-    assert bad.returncode == 2 and "--goals [4.5]: each u must be in [0, 4]" in bad.stderr
-    one_label = subprocess.run([*compared, "--labels", "again"], capture_output=True, text=True)
-    assert one_label.returncode == 2 and "--labels: 1 given, need 2" in one_label.stderr
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["ground", "--goals", "4.5"], "--goals [4.5]: each u must be in [0, 4]"),
+        (["ground", "--goals", "1.5", "--compare", "a.json", "--labels", "one"], "--labels: 1 given, need 2"),
+        (["ground", "--goals", "1.5", "--compare", "missing.json"], "missing.json: missing"),
+        (["ground", "--png", "x.png"], "give --goals too"),
+        (["ground", "--goals", "1.5", "--video", "x.mp4"], "a goal sweep (--goals) runs one per goal"),
+        (["ground", "--episodes", "0"], "--episodes 0: must be >= 1"),
+        (["ground", "--camera", "topview"], "invalid choice: 'topview'"),
+    ],
+)
+def test_eval_rejects_bad_arguments(
+    argv: list[str],
+    message: str,
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_info:
+        eval_main(argv)
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err

@@ -73,7 +73,7 @@ def env_rollout(env_id: str) -> dict[str, Any]:
     sums = {"reset_observation": float(np.sum(obs["observation"]))}
     rewards, successes, lifts = [], [], []
     for _ in range(12):
-        obs, reward, _, truncated, info = env.step(rng.uniform(-1.0, 1.0, env.action_space.shape))
+        obs, reward, _, _, info = env.step(rng.uniform(-1.0, 1.0, env.action_space.shape))
         rewards.append(float(reward))
         successes.append(bool(info["is_success"]))
         lifts.append(bool(info["lift_success"]))

@@ -3,17 +3,46 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
 from pathlib import Path
 from typing import Any
 
-from occluded_grasp_agents.config import TrainConfig, add_config_arguments, config_from_args, load_json
+from occluded_grasp_agents.adr import load_adr_config
+from occluded_grasp_agents.config import (
+    RUNTIME_SETTINGS,
+    TrainConfig,
+    add_config_arguments,
+    config_from_args,
+    load_json,
+)
+from occluded_grasp_agents.evaluate import run_episodes, summarize
+from occluded_grasp_agents.goal_sweep import check_goals, plot_sweeps, sweep
+from occluded_grasp_agents.io import read_json, write_json
+from occluded_grasp_agents.plot import plot_runs
+from occluded_grasp_agents.policy import load_policy
+from occluded_grasp_agents.trainer import Trainer, describe
+from occluded_grasp_env import CAMERAS
 
 
 def _environment() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def explicit_fields(argv: list[str]) -> list[str]:
+    """The config fields given on this command line, in any spelling argparse accepts.
+
+    A second parse whose defaults are all one marker object leaves only what the user typed
+    (``--total-steps 5``, ``--total-steps=5``, ``--no-progress``) different from the marker.
+    """
+    unset = object()
+    quiet = argparse.ArgumentParser(add_help=False)
+    add_config_arguments(quiet)
+    quiet.set_defaults(**{f.name: unset for f in dataclasses.fields(TrainConfig)})
+    given, _ = quiet.parse_known_args(argv)
+    return sorted(name for name, value in vars(given).items() if value is not unset)
 
 
 def train_main(argv: list[str] | None = None) -> int:
@@ -28,22 +57,27 @@ def train_main(argv: list[str] | None = None) -> int:
         type=Path,
         metavar="DIR",
         help="continue the run in DIR from its last checkpoint (its config is reused; "
-        "only --total-steps may change)",
+        "only --total-steps, --progress/--no-progress and --checkpoint-minutes may be given)",
     )
     add_config_arguments(parser)
     args = parser.parse_args(argv)
     _environment()
-    from occluded_grasp_agents.trainer import Trainer, describe
-
     if args.resume is not None:
         if args.out is not None and args.out != args.resume:
             parser.error(f"--out {args.out} and --resume {args.resume} name different folders")
         saved = args.resume / "config.json"
         if not saved.is_file():
             parser.error(f"--resume {args.resume}: no config.json there (not a run folder)")
-        values = load_json(saved)
-        if "--total-steps" in (argv if argv is not None else sys.argv[1:]):
-            values["total_steps"] = args.total_steps
+        given = explicit_fields(argv if argv is not None else sys.argv[1:])
+        fixed = sorted(set(given) - set(RUNTIME_SETTINGS))
+        if fixed:
+            flags = [f"--{name.replace('_', '-')}" for name in fixed]
+            allowed = [f"--{name.replace('_', '-')}" for name in RUNTIME_SETTINGS]
+            parser.error(
+                f"--resume {args.resume}: {flags} cannot change in a resumed run (its config.json "
+                f"holds them); only {allowed} may be given"
+            )
+        values = {**load_json(saved), **{name: getattr(args, name) for name in given}}
         config, out = TrainConfig.from_json(values), args.resume
     else:
         if args.out is None:
@@ -56,8 +90,6 @@ def train_main(argv: list[str] | None = None) -> int:
     try:
         config.validate()
         if config.adr != "none":
-            from occluded_grasp_agents.adr import load_adr_config
-
             load_adr_config(config.adr)
         trainer = Trainer(config, out)
     except ValueError as err:
@@ -70,11 +102,12 @@ def train_main(argv: list[str] | None = None) -> int:
 def eval_main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="occluded-grasp-eval",
-        description="Evaluate a policy checkpoint (folder) or pretrained policy (name) deterministically.",
+        description="Evaluate a policy checkpoint (folder) or pretrained policy (name) deterministically; "
+        "with --goals, once per goal grasp u (a goal sweep).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     parser.add_argument("policy", help="checkpoint folder or pretrained policy name")
-    parser.add_argument("--episodes", type=int, default=100, help="episodes (seeds 1000000 + i)")
+    parser.add_argument("--episodes", type=int, default=100, help="episodes (per goal; seeds 1000000 + i)")
     parser.add_argument("--lift", action="store_true", help="grasp and lift after the last step")
     parser.add_argument("--env-id", help="evaluate on this env instead of the one trained on")
     parser.add_argument(
@@ -83,27 +116,45 @@ def eval_main(argv: list[str] | None = None) -> int:
         default={},
         help='JSON object merged over the trained env arguments, e.g. \'{"physics": "reference"}\'',
     )
-    parser.add_argument("--json", type=Path, help="write the summary and every episode here")
+    parser.add_argument("--json", type=Path, help="write the summary and every episode (or the sweep) here")
     parser.add_argument("--video", type=Path, help="write all episodes to this .mp4 or .gif")
-    parser.add_argument("--camera", default="sideview", help="camera of the video")
+    parser.add_argument("--camera", default="sideview", choices=CAMERAS, help="camera of the video")
+    sweep_options = parser.add_argument_group("goal sweep")
+    sweep_options.add_argument(
+        "--goals", type=float, nargs="+", metavar="U", help="evaluate at each goal grasp u in [0, 4] in turn"
+    )
+    sweep_options.add_argument("--png", type=Path, help="plot the sweep's success against u here")
+    sweep_options.add_argument(
+        "--compare", type=Path, nargs="*", default=[], help="earlier --json sweeps to draw beside this one"
+    )
+    sweep_options.add_argument(
+        "--labels", nargs="*", help="legend labels: this sweep's, then each --compare's"
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
     if not isinstance(args.env_kwargs, dict):
         parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    if args.goals is None and (args.png or args.compare or args.labels):
+        parser.error("--png, --compare and --labels belong to a goal sweep: give --goals too")
+    if args.goals is not None and args.video is not None:
+        parser.error("--video records one evaluation; a goal sweep (--goals) runs one per goal")
     _environment()
-    from occluded_grasp_agents.evaluate import run_episodes, summarize
-    from occluded_grasp_agents.policy import load_policy
-
     try:
-        policy = load_policy(args.policy)
-        env_id = args.env_id or policy.env_id
-        kwargs = {**policy.env_kwargs, **args.env_kwargs}
-        results = run_episodes(
-            policy.act, env_id, kwargs, args.episodes, lift=args.lift, video=args.video, camera=args.camera
-        )
+        if args.goals is not None:
+            return _goal_sweep(args)
+        return _evaluate(args)
     except (FileNotFoundError, ValueError, TypeError) as err:
         parser.error(str(err))
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    policy = load_policy(args.policy)
+    env_id = args.env_id or policy.env_id
+    kwargs = {**policy.env_kwargs, **args.env_kwargs}
+    results = run_episodes(
+        policy.act, env_id, kwargs, args.episodes, lift=args.lift, video=args.video, camera=args.camera
+    )
     summary = summarize(results)
     low, high = summary.success_ci95
     print(f"policy {args.policy} on {env_id} {json.dumps(kwargs)}: {summary.episodes} episodes")
@@ -112,19 +163,44 @@ def eval_main(argv: list[str] | None = None) -> int:
     if summary.lift_rate is not None and summary.lift_ci95 is not None:
         lift_low, lift_high = summary.lift_ci95
         print(f"lift success {summary.lift_rate:6.1%}  (95% CI {lift_low:.1%}–{lift_high:.1%})")
+    if summary.physics_errors:
+        print(f"physics blow-ups {summary.physics_errors} (counted as failures)")
     if args.json is not None:
-        from dataclasses import asdict
-
-        from occluded_grasp_agents.io import write_json
-
         payload: dict[str, Any] = {
             "policy": str(args.policy),
             "env_id": env_id,
             "env_kwargs": kwargs,
             "summary": summary.to_json(),
-            "episodes": [asdict(r) for r in results],
+            "episodes": [dataclasses.asdict(r) for r in results],
         }
         write_json(args.json, payload)
+    return 0
+
+
+def _goal_sweep(args: argparse.Namespace) -> int:
+    check_goals(args.goals)
+    labels = args.labels or [args.policy, *(path.stem for path in args.compare)]
+    if len(labels) != 1 + len(args.compare):
+        raise ValueError(
+            f"--labels: {len(labels)} given, need {1 + len(args.compare)} (this sweep and each --compare)"
+        )
+    earlier = [read_json(path) for path in args.compare]
+    policy = load_policy(args.policy)
+    env_id = args.env_id or policy.env_id
+    kwargs = {**policy.env_kwargs, **args.env_kwargs}
+    rows = sweep(policy.act, env_id, kwargs, args.goals, args.episodes, lift=args.lift, log=print)
+    result = {
+        "policy": str(args.policy),
+        "env_id": env_id,
+        "env_kwargs": kwargs,
+        "episodes_per_goal": args.episodes,
+        "lift": args.lift,
+        "goals": rows,
+    }
+    if args.json is not None:
+        write_json(args.json, result)
+    if args.png is not None:
+        plot_sweeps([result, *earlier], labels, args.png)
     return 0
 
 
@@ -139,8 +215,6 @@ def plot_main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.out.suffix.lower() != ".png":
         parser.error(f"--out {args.out}: must end in .png")
-    from occluded_grasp_agents.plot import plot_runs
-
     try:
         plot_runs(args.runs, args.out)
     except FileNotFoundError as err:

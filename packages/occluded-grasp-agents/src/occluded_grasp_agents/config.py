@@ -14,6 +14,8 @@ from typing import Any
 #: The largest entropy a tanh-squashed action dimension can have (uniform on [-1, 1]); the
 #: temperature grows without bound when asked for more.
 MAX_ENTROPY_PER_DIM = math.log(2.0)
+#: Settings a resumed run may change: they decide how long and how visibly it runs, not what.
+RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes")
 
 
 def _f(default: Any, help: str, **kwargs: Any) -> Any:

@@ -196,4 +196,5 @@ def discounted_returns(transitions: TensorDictBase, gamma: float) -> torch.Tenso
     episode = transitions["episode"].reshape(-1)
     last = torch.ones_like(episode, dtype=torch.bool)
     last[:-1] = episode[1:] != episode[:-1]
-    return reward2go(reward, last.unsqueeze(-1), gamma, time_dim=-2).reshape(-1)
+    returns: torch.Tensor = reward2go(reward, last.unsqueeze(-1), gamma, time_dim=-2)
+    return returns.reshape(-1)

@@ -40,7 +40,9 @@ def sweep(
     check_goals(goals)
     rows = []
     for u in goals:
-        summary = summarize(run_episodes(act, env_id, {**env_kwargs, "goal_range": [u, u]}, episodes, lift=lift))
+        summary = summarize(
+            run_episodes(act, env_id, {**env_kwargs, "goal_range": [u, u]}, episodes, lift=lift)
+        )
         rows.append({"u": u, **summary.to_json()})
         if log is not None:
             lift_text = "" if summary.lift_rate is None else f"  lift {summary.lift_rate:6.1%}"
@@ -54,7 +56,9 @@ def sweep(
 def plot_sweeps(results: Sequence[Mapping[str, Any]], labels: Sequence[str], path: Path) -> None:
     """Success against u, one line per sweep (each a ``--json`` payload of a goal sweep)."""
     if len(labels) != len(results):
-        raise ValueError(f"--labels: {len(labels)} given, need {len(results)} (this sweep and each --compare)")
+        raise ValueError(
+            f"--labels: {len(labels)} given, need {len(results)} (this sweep and each --compare)"
+        )
     import matplotlib
 
     matplotlib.use("Agg")
@@ -64,7 +68,9 @@ def plot_sweeps(results: Sequence[Mapping[str, Any]], labels: Sequence[str], pat
     for result, label in zip(results, labels, strict=True):
         rows = result["goals"]
         ax.plot([row["u"] for row in rows], [100 * row["success_rate"] for row in rows], "o-", label=label)
-    ax.set(xlabel="goal grasp u (1.5: the fixed Ground grasp)", ylabel="success, % of episodes", ylim=(-3, 103))
+    ax.set(
+        xlabel="goal grasp u (1.5: the fixed Ground grasp)", ylabel="success, % of episodes", ylim=(-3, 103)
+    )
     episodes = sorted({row["episodes"] for result in results for row in result["goals"]})
     ax.set_title(f"{' / '.join(map(str, episodes))} deterministic episodes per goal", fontsize=9)
     ax.grid(alpha=0.3)

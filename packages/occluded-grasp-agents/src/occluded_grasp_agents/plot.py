@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
+
+from occluded_grasp_agents.io import atomic_path
 
 PANELS = (
     ("eval/success_rate", "eval success"),
@@ -79,8 +80,6 @@ def plot_runs(runs: list[Path], out: Path) -> None:
         else:
             ax.text(0.5, 0.5, "not logged in these runs", ha="center", va="center", transform=ax.transAxes)
     fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    os.replace(tmp, out)

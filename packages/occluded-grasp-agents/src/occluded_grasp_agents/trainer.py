@@ -29,7 +29,7 @@ from torchrl.record.loggers import CSVLogger, TensorboardLogger
 
 from occluded_grasp_agents.adr import ADR, Trial, load_adr_config
 from occluded_grasp_agents.checkpoint import critic_state_dict, save_policy_checkpoint
-from occluded_grasp_agents.config import TrainConfig
+from occluded_grasp_agents.config import RUNTIME_SETTINGS, TrainConfig
 from occluded_grasp_agents.direct_loss import DirectSACLoss
 from occluded_grasp_agents.envs import make_training_env, set_ranges
 from occluded_grasp_agents.evaluate import run_episodes, summarize
@@ -42,6 +42,7 @@ from occluded_grasp_agents.io import (
     unflatten_state,
     write_folder_atomically,
     write_json,
+    write_text,
 )
 from occluded_grasp_agents.loss import ClampedTargetSACLoss
 from occluded_grasp_agents.machine import describe_machine
@@ -61,7 +62,6 @@ LOG_DIR = "logs"
 #: Settings a resumed run may change; a warm start may also change the env arguments, the speed
 #: options (threads, vmapped critics, the direct loss, batched sampling) and the ADR config (e.g. the
 #: multi-grasp curriculum from a policy trained on the fixed grasp).
-RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes")
 WARM_START_SETTINGS = (
     *RUNTIME_SETTINGS,
     "threads",
@@ -537,9 +537,7 @@ def _truncate_csv_logs(folder: Path, last_step: int) -> None:
         rows = [
             line for line in path.read_text().splitlines() if line and int(line.split(",")[0]) <= last_step
         ]
-        tmp = path.with_suffix(".csv.tmp")
-        tmp.write_text("".join(f"{row}\n" for row in rows))
-        tmp.replace(path)
+        write_text(path, "".join(f"{row}\n" for row in rows))
 
 
 def is_better(evaluation: Mapping[str, Any], best: Mapping[str, Any] | None) -> bool:

@@ -11,7 +11,6 @@ Gymnasium env and ``Trainer.update(buffer.sample())`` on the filled buffer.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import tempfile
 import time
@@ -23,6 +22,7 @@ import torch
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.config import TrainConfig
+from occluded_grasp_agents.io import write_json
 from occluded_grasp_agents.trainer import Trainer
 
 
@@ -124,9 +124,7 @@ def main() -> None:
         f"bookkeeping {loop_s - in_loop['collect_seconds'] - in_loop['update_seconds']:.1f} s"
     )
     if args.json:
-        tmp_path = args.json.with_suffix(".tmp")
-        tmp_path.write_text(json.dumps(result, indent=2))
-        os.replace(tmp_path, args.json)
+        write_json(args.json, result)
 
 
 if __name__ == "__main__":

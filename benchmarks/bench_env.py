@@ -18,7 +18,6 @@ and the table gives medians.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -30,6 +29,7 @@ import mujoco
 import numpy as np
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
+from occluded_grasp_agents.io import write_json
 from occluded_grasp_env.scripted import move_towards
 
 CASES = [
@@ -129,9 +129,7 @@ def main() -> None:
         speedup[actions] = by["fast"]["env_steps_per_s"] / by["reference"]["env_steps_per_s"]
         print(f"fast / reference (osc6d, {actions} actions): {speedup[actions]:.1f}x")
     if args.json:
-        tmp = args.json.with_suffix(".tmp")
-        tmp.write_text(json.dumps({"rows": rows, "fast_over_reference": speedup}, indent=2))
-        os.replace(tmp, args.json)
+        write_json(args.json, {"rows": rows, "fast_over_reference": speedup})
 
 
 if __name__ == "__main__":
