@@ -145,13 +145,13 @@ def settle(
     data.qpos[ids.object_qpos : ids.object_qpos + 7] = box
     data.qvel[:] = 0.0
     mujoco.mj_forward(model, data)
-    scene.controller.hold_current_pose(model, data, ids)
+    scene.controller.hold_current_pose()
     for _ in range(5):
         _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
     up = quat_rotate(info["object_pose"][3:], (0.0, 0.0, 1.0))
     print(
         f"settled from {math.degrees(tilt):.0f}°: box at {math.degrees(math.acos(up[2])):.1f}°,"
-        f" grip {info['pos_diff']:.2f} cm / {info['rot_diff']:.1f}° from the goal,"
+        f" grip {info['pos_diff_cm']:.2f} cm / {info['rot_diff_deg']:.1f}° from the goal,"
         f" penalty {info['occlusion_penalty']:.2f}, success {bool(info['is_success'])},"
         f" grasp-and-lift {scene.grasp_and_lift()}"
     )

@@ -40,8 +40,8 @@ def run_episode(env: gymnasium.Env[Any, Any], seed: int) -> tuple[list[np.ndarra
         "success": bool(info["is_success"]),
         "lift_success": bool(info["lift_success"]),
         "occlusion_penalty": float(info["occlusion_penalty"]),
-        "pos_diff_cm": float(info["pos_diff"]),
-        "rot_diff_deg": float(info["rot_diff"]),
+        "pos_diff_cm": float(info["pos_diff_cm"]),
+        "rot_diff_deg": float(info["rot_diff_deg"]),
     }
 
 

@@ -46,8 +46,8 @@ def test_spaces_and_info_keys(env_id: str) -> None:
     assert not terminated and not truncated
     expected = {
         "is_success",
-        "pos_diff",
-        "rot_diff",
+        "pos_diff_cm",
+        "rot_diff_deg",
         "occlusion_penalty",
         "pose_reward",
         "object_pose",

@@ -86,12 +86,12 @@ def test_infeasible_goals_are_rejected_and_the_old_goal_kept() -> None:
     held = ctrl.goal_pos.copy()
     u.data.qpos[6] = u.ids.arm_joint_high[6] - 0.05  # inside the 0.1 rad margin
     mujoco.mj_forward(u.model, u.data)
-    assert not ctrl.set_action(u.model, u.data, u.ids, np.array([0.5, 0, 0, 0, 0, 0]), 0.03, 0.2)
+    assert not ctrl.set_action(np.array([0.5, 0, 0, 0, 0, 0]), 0.03, 0.2)
     assert ctrl.rejected_goals == 1
     np.testing.assert_array_equal(ctrl.goal_pos, held)
     u.data.qpos[6] = 0.0
     mujoco.mj_forward(u.model, u.data)
-    assert ctrl.set_action(u.model, u.data, u.ids, np.array([0.5, 0, 0, 0, 0, 0]), 0.03, 0.2)
+    assert ctrl.set_action(np.array([0.5, 0, 0, 0, 0, 0]), 0.03, 0.2)
     assert not np.array_equal(ctrl.goal_pos, held)
 
 
@@ -105,7 +105,7 @@ def test_joint_limit_margin_sets_how_close_a_goal_may_come_to_a_limit() -> None:
         u.data.qpos[6] = u.ids.arm_joint_high[6] - 0.05
         mujoco.mj_forward(u.model, u.data)
         action = np.array([0.5, 0, 0, 0, 0, 0])
-        assert u.controller.set_action(u.model, u.data, u.ids, action, 0.03, 0.2) is accepted
+        assert u.controller.set_action(action, 0.03, 0.2) is accepted
 
 
 @pytest.mark.parametrize("mode", ["reject", "clamp"])
@@ -170,5 +170,5 @@ def test_torques_respect_actuator_limits() -> None:
     env.reset(seed=0)
     u = env.unwrapped
     env.step(np.ones(6))
-    tau = u.controller.torques(u.model, u.data, u.ids)
+    tau = u.controller.torques()
     assert np.all(np.abs(tau[:5]) <= 80.0) and np.all(np.abs(tau[5:]) <= 12.0)

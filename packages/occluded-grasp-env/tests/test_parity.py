@@ -1,4 +1,4 @@
-"""Numbers of the original system (original-system.md §18) that our scene must reproduce."""
+"""Numbers of the original code (Wenxuan-Zhou/ungraspable, its robosuite fork) our scene must reproduce."""
 
 from __future__ import annotations
 

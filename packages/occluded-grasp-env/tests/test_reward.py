@@ -73,7 +73,7 @@ def test_torch_twin_matches_numpy() -> None:
             *(torch.as_tensor(x, dtype=dtype) for x in (achieved, desired, obj, floor, wall)),
             torch.as_tensor(counts),
         )
-        for key in ("reward", "pose_reward", "occlusion_penalty", "pos_diff", "rot_diff"):
+        for key in ("reward", "pose_reward", "occlusion_penalty", "pos_diff_m", "rot_diff_rad"):
             np.testing.assert_allclose(
                 out[key].numpy(), ref[key], atol=tol * max(1.0, np.abs(ref[key]).max())
             )
@@ -107,7 +107,7 @@ def test_quaternion_sign_does_not_change_the_rotation_distance() -> None:
     flipped = goal.copy()
     flipped[3:] *= -1.0
     terms = reward_terms(flipped, goal, [0.65, 0, 0.09, 1, 0, 0, 0], 0.065, 0.725, True)
-    assert terms["rot_diff"] == pytest.approx(0.0, abs=1e-6)
+    assert terms["rot_diff_rad"] == pytest.approx(0.0, abs=1e-6)
 
 
 def test_success_needs_position_rotation_and_no_penalty() -> None:

@@ -1,4 +1,5 @@
-"""Automatic domain randomization (original-system.md §11), driving the env's live ranges.
+"""Automatic domain randomization as in the original code (``rlkit_utils/adr.py``), driving the
+env's live ranges.
 
 Each *boundary* is one end of one randomization range. With probability ``probability`` a
 collection round becomes a *trial* of one unfinished boundary: the range collapses to that

@@ -6,14 +6,12 @@ import logging
 from collections.abc import Mapping
 from typing import Any
 
-import gymnasium
 import torch
 from torchrl.data import Unbounded
 from torchrl.envs import DoubleToFloat, EnvBase, GymEnv, ParallelEnv, TransformedEnv
 from torchrl.envs.libs.gym import default_info_dict_reader
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
-from occluded_grasp_env import OccludedGraspEnv, Randomization
 from occluded_grasp_env.reward import GEOMETRY_KEYS
 
 # TorchRL logs an INFO line per env about inferring info specs from a dummy rollout.
@@ -64,14 +62,3 @@ def set_ranges(env: EnvBase, ranges: Mapping[str, tuple[float, float]]) -> None:
     if not ranges:
         return
     env.unwrapped.set_randomization_ranges(dict(ranges))
-
-
-def base_randomization(env_id: str, env_kwargs: Mapping[str, Any]) -> Randomization:
-    """The ranges an env starts with (what ADR expands from)."""
-    env = gymnasium.make(env_id, **dict(env_kwargs))
-    try:
-        unwrapped = env.unwrapped
-        assert isinstance(unwrapped, OccludedGraspEnv)
-        return unwrapped.randomization
-    finally:
-        env.close()

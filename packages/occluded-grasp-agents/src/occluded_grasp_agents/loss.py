@@ -12,10 +12,11 @@ class ClampedTargetSACLoss(SACLoss):
     """``SACLoss`` whose bootstrap uses ``min(min_i Q'_i, 0)``, if ``clamp_target_q`` is set.
 
     All our rewards are <= 0, so the true Q is too; the clamp keeps over-estimated targets from
-    feeding back (original-system.md §10.3). TorchRL has no option for it, and its target
-    computation is one long method; rather than copying that method we wrap the vmapped
-    Q call and clamp its output when it is evaluated with the *target* parameters. The entropy
-    term is subtracted after that call, exactly as in the original.
+    feeding back (as the original code's customized rlkit SAC trainer does). TorchRL has no
+    option for it, and its target computation is one long method; rather than copying that
+    method we wrap the vmapped Q call and clamp its output when it is evaluated with the
+    *target* parameters. The entropy term is subtracted after that call, exactly as in the
+    original.
     """
 
     def __init__(self, *args: Any, clamp_target_q: bool = True, **kwargs: Any) -> None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Final, Literal
+from typing import Final, Literal, get_args
 
 import mujoco
 import numpy as np
@@ -26,10 +26,10 @@ from occluded_grasp_env.scene import SceneIds
 ControllerName = Literal["osc6d", "xz"]
 LawName = Literal["impedance", "operational"]
 JointLimitMode = Literal["reject", "clamp"]
-CONTROLLERS: Final[tuple[str, ...]] = ("osc6d", "xz")
-LAWS: Final[tuple[str, ...]] = ("impedance", "operational")
-ACTION_DIMS: Final[dict[str, int]] = {"osc6d": 6, "xz": 3}
-JOINT_LIMIT_MODES: Final[tuple[str, ...]] = ("reject", "clamp")
+CONTROLLERS: Final[tuple[ControllerName, ...]] = get_args(ControllerName)
+LAWS: Final[tuple[LawName, ...]] = get_args(LawName)
+JOINT_LIMIT_MODES: Final[tuple[JointLimitMode, ...]] = get_args(JointLimitMode)
+ACTION_DIMS: Final[dict[ControllerName, int]] = {"osc6d": 6, "xz": 3}
 
 #: Box the grip-site goal is clipped to during the policy phase (world frame, metres).
 POSITION_LOW: Final = np.array([0.4, -0.2, 0.0])
@@ -94,7 +94,11 @@ def rotation_about_y(angle: float) -> FloatArray:
 
 
 class OperationalSpaceController:
-    """Maps actions to grip-site pose goals and goals to arm torques."""
+    """Maps actions to grip-site pose goals and goals to arm torques.
+
+    It validates its own settings (the env passes them through unchecked) and works on the
+    scene it is bound to: :meth:`bind` it to a compiled model, its data and ids first.
+    """
 
     @property
     def gains(self) -> Gains:
@@ -134,31 +138,42 @@ class OperationalSpaceController:
         self.initial_rot = np.eye(3)
         self.posture = np.zeros(7)
         self.rejected_goals = 0
+        self._scene: tuple[mujoco.MjModel, mujoco.MjData, SceneIds] | None = None
         self._jac = np.zeros((6, 0))
         self._mass = np.zeros((0, 0))
 
     # --- state -------------------------------------------------------------------------------
 
-    def _grip_state(
-        self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def bind(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> None:
+        """Work on this scene from now on (the env binds each newly compiled model)."""
+        self._scene = (model, data, ids)
+        self._jac = np.zeros((6, model.nv))
+        self._mass = np.zeros((model.nv, model.nv))
+
+    @property
+    def scene(self) -> tuple[mujoco.MjModel, mujoco.MjData, SceneIds]:
+        if self._scene is None:
+            raise RuntimeError("OperationalSpaceController.bind(model, data, ids) must come first")
+        return self._scene
+
+    def _grip_state(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Grip-site position, rotation matrix and the 6×7 arm Jacobian (position rows first)."""
-        jac = self._full_jacobian(model, data, ids)
+        _, data, ids = self.scene
+        jac = self._full_jacobian()
         pos = data.site_xpos[ids.grip_site].copy()
         rot = data.site_xmat[ids.grip_site].reshape(3, 3).copy()
         return pos, rot, jac[:, ids.arm_dofs].copy()
 
-    def _full_jacobian(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> FloatArray:
+    def _full_jacobian(self) -> FloatArray:
         """The grip site's 6×nv Jacobian, written into one preallocated buffer."""
-        if self._jac.shape[1] != model.nv:
-            self._jac = np.zeros((6, model.nv))
-            self._mass = np.zeros((model.nv, model.nv))
+        model, data, ids = self.scene
         mujoco.mj_jacSite(model, data, self._jac[:3], self._jac[3:], ids.grip_site)
         return self._jac
 
-    def reset(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> None:
+    def reset(self) -> None:
         """Hold the start pose; the reference orientation is the start rotation rounded."""
-        pos, rot, _ = self._grip_state(model, data, ids)
+        _, data, ids = self.scene
+        pos, rot, _ = self._grip_state()
         self.initial_pos = pos
         self.initial_rot = np.round(rot)
         self.goal_pos = pos.copy()
@@ -168,15 +183,7 @@ class OperationalSpaceController:
 
     # --- action → goal -----------------------------------------------------------------------
 
-    def set_action(
-        self,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
-        ids: SceneIds,
-        action: FloatArray,
-        max_translation: float,
-        max_rotation: float,
-    ) -> bool:
+    def set_action(self, action: FloatArray, max_translation: float, max_rotation: float) -> bool:
         """Turn an action in [−1, 1] into a new goal; returns False if it was infeasible.
 
         A goal whose one-step joint solution leaves the joint limits (minus a margin) is
@@ -186,7 +193,8 @@ class OperationalSpaceController:
         the limits allow. Why: under ``"reject"`` every action near a limit leaves the arm where
         it is, so a learner's critic is flat in the action there and its policy gradient is zero.
         """
-        pos, rot, jac = self._grip_state(model, data, ids)
+        _, data, ids = self.scene
+        pos, rot, jac = self._grip_state()
         if self.mapping == "osc6d":
             goal_pos = pos + action[:3] * max_translation
             goal_rot = rotation_from_vector(action[3:6] * (max_rotation / math.sqrt(3.0))) @ rot
@@ -215,20 +223,21 @@ class OperationalSpaceController:
             self.goal_rot = rotation_from_vector(allowed[3:]) @ rot
         return False
 
-    def hold_current_pose(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> None:
-        pos, rot, _ = self._grip_state(model, data, ids)
+    def hold_current_pose(self) -> None:
+        pos, rot, _ = self._grip_state()
         self.goal_pos, self.goal_rot = pos, rot
 
     # --- goal → torques ----------------------------------------------------------------------
 
-    def torques(self, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> FloatArray:
+    def torques(self) -> FloatArray:
         """Arm torques for the current goal, clipped to the actuator ranges.
 
         This runs at the control rate (50 times per env step by default), so it avoids copies:
         the grip site depends on the arm joints only, so the full Jacobian times the full joint
         velocity is the grip-site twist.
         """
-        jac_full = self._full_jacobian(model, data, ids)
+        model, data, ids = self.scene
+        jac_full = self._full_jacobian()
         rot = data.site_xmat[ids.grip_site].reshape(3, 3)
         error = np.empty(6)
         error[:3] = self.goal_pos - data.site_xpos[ids.grip_site]

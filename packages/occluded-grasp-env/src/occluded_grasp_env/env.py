@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import io
 import math
-from collections.abc import Mapping
-from typing import Any, ClassVar, Final
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar, Final, Literal, get_args
 
 import mujoco
 import numpy as np
@@ -19,15 +18,18 @@ with contextlib.redirect_stderr(io.StringIO()):
     from gymnasium_robotics.core import GoalEnv
 
 from occluded_grasp_env.controllers import (
-    CONTROLLERS,
     JOINT_LIMIT_MARGIN,
-    LAWS,
+    ControllerName,
     Gains,
+    JointLimitMode,
+    LawName,
     OperationalSpaceController,
 )
-from occluded_grasp_env.goals import OCCLUSION_TYPES, OcclusionType, goal_range_for, grasp_pose
-from occluded_grasp_env.physics import PRESETS
-from occluded_grasp_env.randomization import Randomization, Range, default_randomization
+from occluded_grasp_env.goals import OCCLUSION_TYPES, OcclusionType, grasp_pose
+from occluded_grasp_env.grasp import LiftOutcome
+from occluded_grasp_env.grasp import grasp_and_lift as run_grasp_and_lift
+from occluded_grasp_env.physics import PhysicsName, preset
+from occluded_grasp_env.randomization import Randomization, task_randomizations
 from occluded_grasp_env.reward import WALL_PENALTY_BY_TYPE, RewardWeights, geometry_from_info, reward_terms
 from occluded_grasp_env.rotations import (
     FloatArray,
@@ -38,7 +40,6 @@ from occluded_grasp_env.rotations import (
 )
 from occluded_grasp_env.scene import (
     BIN_INNER_HALF_X,
-    FINGER_CLOSED,
     FINGER_OPEN,
     SceneIds,
     compile_scene,
@@ -49,11 +50,16 @@ from occluded_grasp_env.scene import (
 INITIAL_JOINTS: Final = np.array([0.0, 0.15, 0.0, -2.44, 0.0, 2.62, -0.784])
 #: One env step lasts this long (the policy runs at 2 Hz).
 CONTROL_DT: Final = 0.5
+#: Policy steps per episode (20 s at 2 Hz): the registered ids' time limit and ``horizon``'s default.
+MAX_EPISODE_STEPS: Final = 40
 #: Camera names defined in the scene.
 CAMERAS: Final = ("frontview", "sideview", "agentview", "birdview")
 RENDER_MODES: Final = ("human", "rgb_array", "depth_array")
-#: The box must rise this far above its resting height for a lift to count.
-LIFT_HEIGHT: Final = 0.11
+#: ``occlusion``: one type, or ``"mixed"`` to draw one of them per episode.
+OcclusionSetting = Literal["ground", "side", "none", "mixed"]
+OCCLUSION_SETTINGS: Final[tuple[OcclusionSetting, ...]] = get_args(OcclusionSetting)
+_GAINS: Final = Gains()
+_WEIGHTS: Final = RewardWeights()
 _WARNINGS: Final = tuple(
     int(w)
     for w in (
@@ -116,11 +122,12 @@ class OccludedGraspEnv(GoalEnv):
 
     ## Episode End
 
-    ``terminated`` is always False. The registered ids truncate after 40 steps. A physics blow-up
-    truncates at once with ``info["physics_error"] = True``, ``is_success`` and ``lift_success`` False,
-    and the last good observation; the next reset recovers.
+    ``terminated`` is always False. The registered ids truncate after ``MAX_EPISODE_STEPS`` (40).
+    A physics blow-up truncates at once with ``info["physics_error"] = True``, ``is_success``
+    and ``lift_success`` False, and the last good observation; the next reset recovers.
 
-    ``info["is_success"]``: no penalty, grip-site distance < 3 cm and rotation < 10°.
+    ``info["is_success"]``: no penalty, grip-site distance < 3 cm and rotation < 10°
+    (``info["pos_diff_cm"]``, ``info["rot_diff_deg"]``).
 
     ## Arguments
 
@@ -142,13 +149,14 @@ class OccludedGraspEnv(GoalEnv):
       type as the original code did: off for ``"ground"`` (the paper's code, where a box tipped
       up against the wall is grasped with one finger over the wall), on for ``"side"`` and
       ``"none"`` (the DeepRob code, where the wall is the occlusion). ``info["wall_penalty"]``
-      carries it per transition. ``horizon``: step count after which
-      ``lift_at_end=True`` runs :meth:`grasp_and_lift` and reports ``info["lift_success"]``.
+      carries it per transition. ``horizon``: the step at which ``lift_at_end=True`` runs
+      :meth:`grasp_and_lift` (once) and reports ``info["lift_success"]`` from then on.
     * ``render_mode``, ``camera`` (one of ``CAMERAS``), ``width``, ``height``.
 
     ## Version History
 
-    * v0: first release.
+    * v0: first release. Info keys ``pos_diff``/``rot_diff`` were renamed ``pos_diff_cm`` and
+      ``rot_diff_deg`` (units in the name); a physics blow-up reports no success.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 2}
@@ -156,40 +164,36 @@ class OccludedGraspEnv(GoalEnv):
     def __init__(
         self,
         *,
-        occlusion: str = "ground",
-        controller: str = "osc6d",
-        osc_law: str = "impedance",
-        physics: str = "fast",
+        occlusion: OcclusionSetting = "ground",
+        controller: ControllerName = "osc6d",
+        osc_law: LawName = "impedance",
+        physics: PhysicsName = "fast",
         control_freq: float | None = None,
         goal_range: str | tuple[float, float] = "fixed",
         object_size: Any = None,
         wall_gap: float | tuple[float, float] | None = None,
         joint_noise: float = 0.02,
         randomization: Randomization | Mapping[str, Any] | None = None,
-        kp_position: float = 300.0,
-        kp_orientation: float = 30.0,
-        damping_ratio: float = 1.0,
+        kp_position: float = _GAINS.kp_position,
+        kp_orientation: float = _GAINS.kp_orientation,
+        damping_ratio: float = _GAINS.damping_ratio,
         joint_limit_margin: float = JOINT_LIMIT_MARGIN,
-        joint_limit_mode: str = "reject",
-        alpha1: float = 50.0,
-        alpha2: float = 2.0,
-        beta: float = 200.0,
+        joint_limit_mode: JointLimitMode = "reject",
+        alpha1: float = _WEIGHTS.alpha1,
+        alpha2: float = _WEIGHTS.alpha2,
+        beta: float = _WEIGHTS.beta,
         wall_penalty: bool | None = None,
-        horizon: int = 40,
+        horizon: int = MAX_EPISODE_STEPS,
         lift_at_end: bool = False,
         render_mode: str | None = None,
         camera: str = "sideview",
         width: int = 480,
         height: int = 480,
     ) -> None:
-        if occlusion not in (*OCCLUSION_TYPES, "mixed"):
-            raise ValueError(f"occlusion={occlusion!r}; allowed: {[*OCCLUSION_TYPES, 'mixed']}")
-        if controller not in CONTROLLERS:
-            raise ValueError(f"controller={controller!r}; allowed: {list(CONTROLLERS)}")
-        if osc_law not in LAWS:
-            raise ValueError(f"osc_law={osc_law!r}; allowed: {list(LAWS)}")
-        if physics not in PRESETS:
-            raise ValueError(f"physics={physics!r}; allowed: {list(PRESETS)}")
+        # Settings owned by another module (controller, gains, reward weights, physics preset,
+        # randomization) are checked there; these belong to the env alone.
+        if occlusion not in OCCLUSION_SETTINGS:
+            raise ValueError(f"occlusion={occlusion!r}; allowed: {list(OCCLUSION_SETTINGS)}")
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode={render_mode!r}; allowed: {[None, *RENDER_MODES]}")
         if camera not in CAMERAS:
@@ -208,9 +212,9 @@ class OccludedGraspEnv(GoalEnv):
 
         self.occlusion = occlusion
         self.occlusion_types: tuple[OcclusionType, ...] = (
-            OCCLUSION_TYPES if occlusion == "mixed" else (occlusion,)  # type: ignore[assignment]
+            OCCLUSION_TYPES if occlusion == "mixed" else (occlusion,)
         )
-        self.preset = PRESETS[physics]
+        self.preset = preset(physics)
         self.n_substeps = round(CONTROL_DT / self.preset.timestep)
         self.control_freq = float(control_freq if control_freq is not None else self.preset.control_freq)
         self._control_substeps = self._control_period(self.control_freq)
@@ -220,13 +224,19 @@ class OccludedGraspEnv(GoalEnv):
         self.weights = RewardWeights(alpha1=alpha1, alpha2=alpha2, beta=beta)
         self.wall_penalty = None if wall_penalty is None else bool(wall_penalty)
         self.controller = OperationalSpaceController(
-            controller,  # type: ignore[arg-type]
-            osc_law,  # type: ignore[arg-type]
+            controller,
+            osc_law,
             Gains(kp_position=kp_position, kp_orientation=kp_orientation, damping_ratio=damping_ratio),
             joint_limit_margin,
-            joint_limit_mode,  # type: ignore[arg-type]
+            joint_limit_mode,
         )
-        self.randomizations = self._build_randomizations(goal_range, object_size, wall_gap, randomization)
+        self.randomizations = task_randomizations(
+            self.occlusion_types,
+            goal_range=goal_range,
+            object_size=object_size,
+            wall_gap=wall_gap,
+            randomization=randomization,
+        )
         self.render_mode = render_mode
         self.camera = camera
         self.width, self.height = width, height
@@ -234,19 +244,15 @@ class OccludedGraspEnv(GoalEnv):
         self.action_space = spaces.Box(-1.0, 1.0, (self.controller.action_dim,), np.float32)
         self.observation_space = _observation_space(controller)
 
-        self.model: mujoco.MjModel | None = None
-        self.data: mujoco.MjData | None = None
-        self.ids: SceneIds | None = None
-        self._object_size = np.zeros(3)
         self._renderer: Any = None
         self._render_data: mujoco.MjData | None = None
         self._episode: dict[str, float] = {}
         self._current_type: OcclusionType = self.occlusion_types[0]
         self._goal = np.zeros(7)
         self._steps = 0
-        self._lift_blew_up = False
-        self._last_obs: dict[str, FloatArray] | None = None
-        self._last_info: dict[str, Any] = {}
+        self._lift: LiftOutcome | None = None
+        #: The last good step's observation, reward and info (what a blow-up step reports).
+        self._last: tuple[dict[str, FloatArray], float, dict[str, Any]] | None = None
         first = self.randomizations[self._current_type]
         self._load_model((first.object_size_x.low, first.object_size_y.low, first.object_size_z.low))
 
@@ -267,42 +273,6 @@ class OccludedGraspEnv(GoalEnv):
                 f"rate into a whole number of steps per action; allowed: {allowed}"
             )
         return period
-
-    def _build_randomizations(
-        self,
-        goal_range: object,
-        object_size: Any,
-        wall_gap: Any,
-        randomization: Randomization | Mapping[str, Any] | None,
-    ) -> dict[OcclusionType, Randomization]:
-        mixed = self.occlusion == "mixed"
-        if mixed and (object_size is not None or wall_gap is not None):
-            raise ValueError(
-                "object_size and wall_gap are fixed per occlusion type for occlusion='mixed' "
-                "(Table I); set them through randomization= on a single-type env instead"
-            )
-        overrides: dict[str, Any] = {}
-        if object_size is not None:
-            overrides.update(_object_size_ranges(object_size))
-        if wall_gap is not None:
-            try:
-                gap = Range.of(wall_gap)
-            except (TypeError, ValueError) as err:
-                raise ValueError(f"wall_gap={wall_gap!r}: {err}") from None
-            if gap.low < 0.0:
-                raise ValueError(f"wall_gap={wall_gap!r} must be >= 0")
-            overrides["wall_gap"] = gap
-        result: dict[OcclusionType, Randomization] = {}
-        for kind in self.occlusion_types:
-            base = default_randomization(kind)
-            if isinstance(randomization, Randomization):
-                base = dataclasses.replace(randomization)
-            elif randomization is not None:
-                base = Randomization.from_dict(randomization, base)
-            base = Randomization.from_dict(overrides, base)
-            base.goal = Range(*goal_range_for(kind, goal_range))
-            result[kind] = base
-        return result
 
     @property
     def randomization(self) -> Randomization:
@@ -327,13 +297,14 @@ class OccludedGraspEnv(GoalEnv):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-        self.model = compile_scene(object_size, self.preset)
-        self.data = mujoco.MjData(self.model)
-        self.ids = SceneIds.of(self.model)
+        self.model: mujoco.MjModel = compile_scene(object_size, self.preset)
+        self.data: mujoco.MjData = mujoco.MjData(self.model)
+        self.ids: SceneIds = SceneIds.of(self.model)
+        self.controller.bind(self.model, self.data, self.ids)
         self._object_size = np.array(object_size, dtype=np.float64)
 
     def _apply_episode_parameters(self, values: Mapping[str, float]) -> None:
-        model, ids = self._model_ids()
+        model, ids = self.model, self.ids
         model.geom_friction[ids.bin_geoms, 0] = values["table_friction"]
         model.geom_friction[ids.gripper_geoms, 0] = values["gripper_friction"]
         model.body_pos[ids.bin_body] = (values["table_offset_x"], 0.0, values["table_offset_z"])
@@ -341,14 +312,6 @@ class OccludedGraspEnv(GoalEnv):
         set_box_mass(model, ids, self._object_size, values["object_density"])
         if float(model.body_mass[ids.object_body]) != mass_before:
             mujoco.mj_setConst(model, self.data)
-
-    def _model_ids(self) -> tuple[mujoco.MjModel, SceneIds]:
-        assert self.model is not None and self.ids is not None
-        return self.model, self.ids
-
-    def _md(self) -> tuple[mujoco.MjModel, mujoco.MjData, SceneIds]:
-        assert self.model is not None and self.data is not None and self.ids is not None
-        return self.model, self.data, self.ids
 
     # --- episode -----------------------------------------------------------------------------
 
@@ -365,7 +328,7 @@ class OccludedGraspEnv(GoalEnv):
         if not np.array_equal(np.array(size), self._object_size):
             self._load_model(size)
         self._apply_episode_parameters(values)
-        model, data, ids = self._md()
+        model, data, ids = self.model, self.data, self.ids
         mujoco.mj_resetData(model, data)
 
         noise = rng.normal(0.0, self.joint_noise, 7) if self.joint_noise > 0 else np.zeros(7)
@@ -374,19 +337,20 @@ class OccludedGraspEnv(GoalEnv):
         data.ctrl[ids.finger_ctrl] = FINGER_OPEN
         self._place_object(values)
         mujoco.mj_forward(model, data)
-        self.controller.reset(model, data, ids)
+        self.controller.reset()
 
         half = 0.5 * self._object_size
         self._goal = grasp_pose(values["goal"], half, kind)
         self._episode = values
         self._steps = 0
+        self._lift = None
         obs = self._observe()
-        info = self._info(obs, physics_error=False)
+        reward, info = self._evaluate(obs)
         self._update_target()
-        self._last_obs, self._last_info = obs, info
+        self._last = (obs, reward, info)
         if self.render_mode == "human":
             self.render()
-        return _copy_obs(obs), _public(info)
+        return _copy_obs(obs), _copy_info(info)
 
     def _choose_type(self, options: dict[str, Any] | None) -> OcclusionType:
         requested = (options or {}).get("occlusion_type")
@@ -402,7 +366,7 @@ class OccludedGraspEnv(GoalEnv):
 
     def _place_object(self, values: Mapping[str, float]) -> None:
         """Rest the box on the bin floor, its +x extent ``wall_gap`` short of the far wall."""
-        _, data, ids = self._md()
+        data, ids = self.data, self.ids
         half = 0.5 * self._object_size
         yaw = values["object_yaw"]
         reach_x = abs(math.cos(yaw)) * half[0] + abs(math.sin(yaw)) * half[1]
@@ -412,46 +376,42 @@ class OccludedGraspEnv(GoalEnv):
         data.qpos[ids.object_qpos : ids.object_qpos + 7] = np.concatenate((pos, quat))
 
     def step(self, action: Any) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
-        if self._last_obs is None:
+        if self._last is None:
             raise RuntimeError("call reset() before step()")
         act = self._validate_action(action)
-        model, data, ids = self._md()
-        self.controller.set_action(
-            model, data, ids, act, self._episode["max_translation"], self._episode["max_rotation"]
-        )
+        self.controller.set_action(act, self._episode["max_translation"], self._episode["max_rotation"])
         error = self._simulate(self.n_substeps // self._control_substeps)
         self._steps += 1
         if error:
-            return self._failed_step()
+            return self._failed_step(*self._last)
         obs = self._observe()
-        info = self._info(obs, physics_error=False)
-        if self.lift_at_end and self._steps >= self.horizon:
-            lifted = self.grasp_and_lift()
-            if self._lift_blew_up:
-                return self._failed_step(obs, info)
-            info["lift_success"] = np.bool_(lifted)
+        reward, info = self._evaluate(obs)
+        if self.lift_at_end and self._steps == self.horizon:
+            self._lift = self._grasp_and_lift()
+            if self._lift.physics_error:
+                return self._failed_step(obs, reward, info)
+        if self._lift is not None:
+            info["lift_success"] = np.bool_(self._lift.lifted)
         self._update_target()
-        self._last_obs, self._last_info = obs, info
+        self._last = (obs, reward, info)
         if self.render_mode == "human":
             self.render()
-        return _copy_obs(obs), float(info["_reward"]), False, False, _public(info)
+        return _copy_obs(obs), reward, False, False, _copy_info(info)
 
     def _failed_step(
-        self, obs: Mapping[str, FloatArray] | None = None, info: Mapping[str, Any] | None = None
+        self, obs: dict[str, FloatArray], reward: float, info: Mapping[str, Any]
     ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
         """Truncate after a blow-up: the last good observation, and never a success or a lift.
 
         The physics state was reset, so nothing about the box can be trusted any more; the
         previous step's success must not leak into this one (an evaluation would count it).
         """
-        assert self._last_obs is not None
-        obs = self._last_obs if obs is None else obs
-        failed = dict(self._last_info if info is None else info)
+        failed = dict(info)
         failed["physics_error"] = np.bool_(True)
         failed["is_success"] = np.bool_(False)
         if self.lift_at_end:
             failed["lift_success"] = np.bool_(False)
-        return _copy_obs(obs), float(failed["_reward"]), False, True, _public(failed)
+        return _copy_obs(obs), reward, False, True, _copy_info(failed)
 
     def _validate_action(self, action: Any) -> FloatArray:
         try:
@@ -465,14 +425,14 @@ class OccludedGraspEnv(GoalEnv):
             raise ValueError(f"action contains NaN or inf: {act.tolist()}")
         return np.clip(act, -1.0, 1.0)
 
-    def _simulate(self, ticks: int, goal_at: Any = None) -> bool:
+    def _simulate(self, ticks: int, goal_at: Callable[[int], FloatArray] | None = None) -> bool:
         """Run ``ticks`` control periods; returns True if the physics blew up."""
-        model, data, ids = self._md()
+        model, data, ids = self.model, self.data, self.ids
         before = [data.warning[w].number for w in _WARNINGS]
         for tick in range(ticks):
             if goal_at is not None:
                 self.controller.goal_pos = goal_at(tick)
-            data.ctrl[ids.arm_ctrl] = self.controller.torques(model, data, ids)
+            data.ctrl[ids.arm_ctrl] = self.controller.torques()
             mujoco.mj_step(model, data, nstep=self._control_substeps)
         after = [data.warning[w].number for w in _WARNINGS]
         blown = after != before or not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel)))
@@ -484,40 +444,24 @@ class OccludedGraspEnv(GoalEnv):
     def grasp_and_lift(self) -> bool:
         """Close the fingers, lift the hand 0.15 m, and report whether the box rose 0.11 m.
 
-        The fingers close with their saturated 20 N servos while the arm holds its pose (1 s),
-        then the grip-site goal moves up and slightly back over 1.5 s and is held for 1 s. The
-        pose goal is held between control updates, unlike the original, which re-targeted it to
-        the current pose every millisecond (quirks Q3/Q4). A blow-up during the lift returns
-        False; the step that ran it then reports ``physics_error`` and no success.
+        See :mod:`occluded_grasp_env.grasp`. A blow-up during the lift returns False (and,
+        when the env runs it at ``horizon``, that step reports ``physics_error``).
         """
-        model, data, ids = self._md()
-        ticks = self.n_substeps // self._control_substeps
-        data.ctrl[ids.finger_ctrl] = FINGER_CLOSED
-        self.controller.hold_current_pose(model, data, ids)
-        start = self.controller.goal_pos.copy()
-        lift = np.array([-0.03, 0.0, 0.15])
-        ramp = 3 * ticks
-        phases = (
-            (2 * ticks, lambda t: start),
-            (ramp, lambda t: start + lift * min(1.0, (t + 1) / ramp)),
-            (2 * ticks, lambda t: start + lift),
-        )
-        self._lift_blew_up = False
-        for count, goal_at in phases:
-            if self._simulate(count, goal_at):
-                self._lift_blew_up = True
-                return False
+        return self._grasp_and_lift().lifted
+
+    def _grasp_and_lift(self) -> LiftOutcome:
         rest_z = self._episode["table_offset_z"] + 0.5 * self._object_size[2]
-        return bool(data.xpos[ids.object_body, 2] - rest_z >= LIFT_HEIGHT)
+        ticks = self.n_substeps // self._control_substeps
+        return run_grasp_and_lift(self.controller, self._simulate, ticks, rest_z)
 
     # --- observation, reward, info -----------------------------------------------------------
 
     def _object_pose(self) -> FloatArray:
-        _, data, ids = self._md()
+        data, ids = self.data, self.ids
         return np.concatenate((data.xpos[ids.object_body], data.xquat[ids.object_body]))
 
     def _observe(self) -> dict[str, FloatArray]:
-        _, data, ids = self._md()
+        data, ids = self.data, self.ids
         hand_pos, hand_quat = data.xpos[ids.hand_body].copy(), _unit(data.xquat[ids.hand_body])
         obj = self._object_pose()
         rel_pos, rel_quat = relative_pose(obj[:3], obj[3:], hand_pos, hand_quat)
@@ -570,7 +514,8 @@ class OccludedGraspEnv(GoalEnv):
             return self.wall_penalty
         return WALL_PENALTY_BY_TYPE[self._current_type]
 
-    def _info(self, obs: Mapping[str, FloatArray], *, physics_error: bool) -> dict[str, Any]:
+    def _evaluate(self, obs: Mapping[str, FloatArray]) -> tuple[float, dict[str, Any]]:
+        """This state's reward and info (``compute_reward`` recomputes the reward from the info)."""
         floor_z, wall_x = self._geometry()
         wall_counts = self._wall_counts()
         obj = self._object_pose()
@@ -579,8 +524,8 @@ class OccludedGraspEnv(GoalEnv):
         )
         info: dict[str, Any] = {
             "is_success": np.bool_(terms["is_success"]),
-            "pos_diff": np.float64(100.0 * terms["pos_diff"]),
-            "rot_diff": np.float64(math.degrees(float(terms["rot_diff"]))),
+            "pos_diff_cm": np.float64(100.0 * terms["pos_diff_m"]),
+            "rot_diff_deg": np.float64(math.degrees(float(terms["rot_diff_rad"]))),
             "occlusion_penalty": np.float64(terms["occlusion_penalty"]),
             "pose_reward": np.float64(terms["pose_reward"]),
             "object_pose": obj,
@@ -589,12 +534,11 @@ class OccludedGraspEnv(GoalEnv):
             "wall_penalty": np.bool_(wall_counts),
             "object_size": self._object_size.copy(),
             "occlusion_type": np.int64(OCCLUSION_TYPES.index(self._current_type)),
-            "physics_error": np.bool_(physics_error),
-            "_reward": float(terms["reward"]),
+            "physics_error": np.bool_(False),
         }
         if self.lift_at_end:
             info["lift_success"] = np.bool_(False)
-        return info
+        return float(terms["reward"]), info
 
     def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
         """Reward of (relabelled) transitions, batched over any leading dimensions.
@@ -614,7 +558,7 @@ class OccludedGraspEnv(GoalEnv):
 
     def _update_target(self) -> None:
         """Move the see-through goal gripper onto the box (once per step; cosmetic)."""
-        _, data, ids = self._md()
+        data, ids = self.data, self.ids
         obj = self._object_pose()
         pos = obj[:3] + _rotate(obj[3:], self._goal[:3])
         data.mocap_pos[ids.target_mocap] = pos
@@ -628,7 +572,7 @@ class OccludedGraspEnv(GoalEnv):
             raise ValueError(
                 f"render() needs render_mode; create the env with render_mode=one of {list(RENDER_MODES)}"
             )
-        model, data, _ = self._md()
+        model, data = self.model, self.data
         if self._renderer is None:
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
@@ -690,26 +634,6 @@ def _copy_obs(obs: Mapping[str, FloatArray]) -> dict[str, FloatArray]:
     return {key: value.copy() for key, value in obs.items()}
 
 
-def _public(info: Mapping[str, Any]) -> dict[str, Any]:
-    return {
-        key: (value.copy() if isinstance(value, np.ndarray) else value)
-        for key, value in info.items()
-        if not key.startswith("_")
-    }
-
-
-def _object_size_ranges(object_size: Any) -> dict[str, Range]:
-    """``(x, y, z)`` or ``((lo, hi), (lo, hi), (lo, hi))`` → per-axis ranges, validated."""
-    try:
-        axes = list(object_size)
-        if len(axes) != 3:
-            raise ValueError
-        ranges = [Range.of(axis) for axis in axes]
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"object_size={object_size!r} must be full extents (x, y, z) or three (min, max) pairs"
-        ) from None
-    for axis, rng in zip("xyz", ranges, strict=True):
-        if not (rng.low >= 0.01 and rng.high <= 0.4):
-            raise ValueError(f"object_size {axis} range {rng.as_tuple()} must lie within [0.01, 0.4] m")
-    return {f"object_size_{axis}": rng for axis, rng in zip("xyz", ranges, strict=True)}
+def _copy_info(info: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy the caller may keep or change (arrays included)."""
+    return {key: (value.copy() if isinstance(value, np.ndarray) else value) for key, value in info.items()}

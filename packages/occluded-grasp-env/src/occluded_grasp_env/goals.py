@@ -1,4 +1,4 @@
-"""Grasp goals: the perimeter parametrization of the original system (original-system.md §7).
+"""Grasp goals: the perimeter parametrization of the original code (``og_env.py::sample_goal``).
 
 A scalar ``u`` in [0, 4) runs once around the box; each unit interval is one face, with rounded
 corners. ``grasp_pose(u, ...)`` turns it into the goal hand-base pose in the box frame.

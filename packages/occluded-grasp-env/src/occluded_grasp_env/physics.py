@@ -6,9 +6,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Final
+from typing import Final, Literal, get_args
 
 import mujoco
+
+PhysicsName = Literal["reference", "fast"]
 
 
 @dataclass(frozen=True)
@@ -36,8 +38,9 @@ class PhysicsPreset:
         opt.viscosity = self.air_viscosity
 
 
-PRESETS: Final[dict[str, PhysicsPreset]] = {
-    # original-system.md §1: dt 1 ms, Euler, elliptic cones, impratio 20, noslip 20, air; torques at 1 kHz.
+PRESETS: Final[dict[PhysicsName, PhysicsPreset]] = {
+    # The original's robosuite fork: dt 1 ms, Euler, elliptic cones, impratio 20, noslip 20, air;
+    # torques at 1 kHz.
     "reference": PhysicsPreset(
         name="reference",
         timestep=0.001,
@@ -50,7 +53,7 @@ PRESETS: Final[dict[str, PhysicsPreset]] = {
         control_freq=1000.0,
     ),
     # dt 5 ms with implicit damping, a shorter noslip pass, no air; torques at 100 Hz. Chosen by
-    # scripts/check_physics.py: without the noslip pass a box pushed over against the wall stops
+    # benchmarks/check_physics.py: without the noslip pass a box pushed over against the wall stops
     # half-way where the reference tips it; pyramidal cones stop every tip.
     "fast": PhysicsPreset(
         name="fast",
@@ -64,3 +67,12 @@ PRESETS: Final[dict[str, PhysicsPreset]] = {
         control_freq=100.0,
     ),
 }
+
+assert tuple(PRESETS) == get_args(PhysicsName)
+
+
+def preset(name: str) -> PhysicsPreset:
+    """The preset called ``name``, or a ValueError naming the allowed ones."""
+    if name not in PRESETS:
+        raise ValueError(f"physics={name!r}; allowed: {list(PRESETS)}")
+    return PRESETS[name]

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from occluded_grasp_env.goals import FIXED_GOAL, OcclusionType
+from occluded_grasp_env.goals import FIXED_GOAL, OcclusionType, goal_range_for
 
 
 @dataclass(frozen=True)
@@ -142,3 +142,62 @@ TASK_DEFAULTS: dict[OcclusionType, dict[str, tuple[float, float]]] = {
 def default_randomization(occlusion: OcclusionType) -> Randomization:
     """The ranges of one occlusion type's task as in Table I, nothing else randomized."""
     return Randomization.from_dict(TASK_DEFAULTS[occlusion])
+
+
+def task_randomizations(
+    occlusion_types: tuple[OcclusionType, ...],
+    *,
+    goal_range: object = "fixed",
+    object_size: Any = None,
+    wall_gap: Any = None,
+    randomization: Randomization | Mapping[str, Any] | None = None,
+) -> dict[OcclusionType, Randomization]:
+    """Each task's ranges: Table I, then ``randomization``, then the env's shorthand arguments.
+
+    ``object_size`` (full extents or per-axis ranges) and ``wall_gap`` override the table; a
+    mixed env (several types) refuses them, since Table I fixes them per type.
+    """
+    if len(occlusion_types) > 1 and (object_size is not None or wall_gap is not None):
+        raise ValueError(
+            "object_size and wall_gap are fixed per occlusion type for occlusion='mixed' "
+            "(Table I); set them through randomization= on a single-type env instead"
+        )
+    overrides: dict[str, Any] = {}
+    if object_size is not None:
+        overrides.update(object_size_ranges(object_size))
+    if wall_gap is not None:
+        try:
+            gap = Range.of(wall_gap)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"wall_gap={wall_gap!r}: {err}") from None
+        if gap.low < 0.0:
+            raise ValueError(f"wall_gap={wall_gap!r} must be >= 0")
+        overrides["wall_gap"] = gap
+    result: dict[OcclusionType, Randomization] = {}
+    for kind in occlusion_types:
+        base = default_randomization(kind)
+        if isinstance(randomization, Randomization):
+            base = dataclasses.replace(randomization)
+        elif randomization is not None:
+            base = Randomization.from_dict(randomization, base)
+        base = Randomization.from_dict(overrides, base)
+        base.goal = Range(*goal_range_for(kind, goal_range))
+        result[kind] = base
+    return result
+
+
+def object_size_ranges(object_size: Any) -> dict[str, Range]:
+    """``(x, y, z)`` or ``((lo, hi), (lo, hi), (lo, hi))`` → per-axis ranges, validated."""
+    try:
+        axes = list(object_size)
+        if len(axes) != 3:
+            raise ValueError
+        ranges = [Range.of(axis) for axis in axes]
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"object_size={object_size!r} must be full extents (x, y, z) or three (min, max) pairs"
+        ) from None
+    for axis, rng in zip("xyz", ranges, strict=True):
+        if not (rng.low >= 0.01 and rng.high <= 0.4):
+            raise ValueError(f"object_size {axis} range {rng.as_tuple()} must lie within [0.01, 0.4] m")
+    return {f"object_size_{axis}": rng for axis, rng in zip("xyz", ranges, strict=True)}

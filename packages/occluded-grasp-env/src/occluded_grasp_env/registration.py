@@ -7,7 +7,7 @@ from typing import Any
 
 import gymnasium
 
-from occluded_grasp_env.env import OccludedGraspEnv
+from occluded_grasp_env.env import MAX_EPISODE_STEPS, OccludedGraspEnv
 
 #: Env id → occlusion type.
 ENV_IDS: dict[str, str] = {
@@ -16,7 +16,6 @@ ENV_IDS: dict[str, str] = {
     "OccludedGrasp-None-v0": "none",
     "OccludedGrasp-Mixed-v0": "mixed",
 }
-MAX_EPISODE_STEPS = 40
 _ALLOWED = tuple(
     name
     for name, param in inspect.signature(OccludedGraspEnv.__init__).parameters.items()

@@ -1,4 +1,4 @@
-"""The task reward (original-system.md §8), batched over any leading dimensions.
+"""The task reward of the original code (``og_env.py::compute_rewards``), batched over any leading dimensions.
 
 ``r = −(α1·d_pos + α2·d_rot) + P``: a dense pose term between the achieved and desired grasp
 (grip-site distance in metres, rotation angle in radians) and an occlusion penalty ``P ≤ 0`` that
@@ -90,8 +90,8 @@ def reward_terms(
     ``wall_penalty`` (bool) says per transition whether points beyond ``wall_x`` are charged.
 
     Returns:
-        ``reward``, ``pose_reward``, ``occlusion_penalty``, ``pos_diff`` (m), ``rot_diff`` (rad)
-        and ``is_success`` (bool), each of the batch shape.
+        ``reward``, ``pose_reward``, ``occlusion_penalty``, ``pos_diff_m``, ``rot_diff_rad`` and
+        ``is_success`` (bool), each of the batch shape.
     """
     achieved = np.asarray(achieved_goal, dtype=np.float64)
     desired = np.asarray(desired_goal, dtype=np.float64)
@@ -115,8 +115,8 @@ def reward_terms(
         "reward": pose_reward + penalty,
         "pose_reward": pose_reward,
         "occlusion_penalty": penalty,
-        "pos_diff": pos_diff,
-        "rot_diff": rot_diff,
+        "pos_diff_m": pos_diff,
+        "rot_diff_rad": rot_diff,
         "is_success": success,
     }
 

@@ -68,7 +68,7 @@ def reward_terms_torch(
         "reward": pose_reward + penalty,
         "pose_reward": pose_reward,
         "occlusion_penalty": penalty,
-        "pos_diff": pos_diff,
-        "rot_diff": rot_diff,
+        "pos_diff_m": pos_diff,
+        "rot_diff_rad": rot_diff,
         "is_success": success,
     }

@@ -40,12 +40,10 @@ class SceneIds:
     """Addresses into ``MjModel``/``MjData`` arrays, looked up once per compiled model."""
 
     arm_qpos: np.ndarray
-    arm_dof: np.ndarray
     finger_qpos: np.ndarray
     finger_ctrl: np.ndarray
     arm_ctrl: np.ndarray
     object_qpos: int
-    object_dof: int
     object_body: int
     hand_body: int
     grip_site: int
@@ -72,12 +70,10 @@ class SceneIds:
         limits = np.array([j.range for j in arm])
         return cls(
             arm_qpos=np.array([int(j.qposadr[0]) for j in arm]),
-            arm_dof=np.array([int(j.dofadr[0]) for j in arm]),
             finger_qpos=np.array([int(j.qposadr[0]) for j in fingers]),
             finger_ctrl=np.array([model.actuator(n).id for n in ("finger1_servo", "finger2_servo")]),
             arm_ctrl=np.array(arm_act),
             object_qpos=int(obj.qposadr[0]),
-            object_dof=int(obj.dofadr[0]),
             object_body=model.body("object").id,
             hand_body=model.body("hand").id,
             grip_site=model.site("grip_site").id,

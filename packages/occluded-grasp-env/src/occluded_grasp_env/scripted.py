@@ -6,17 +6,19 @@ They read the env's observation and info only, so they work through any wrapper.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from occluded_grasp_env.goals import GRIP_SITE_OFFSET
-from occluded_grasp_env.rotations import FloatArray, quat_conj, quat_mul, quat_rotate
+from occluded_grasp_env.randomization import Randomization
+from occluded_grasp_env.rotations import FloatArray, quat_conj, quat_mul, quat_rotate, rotation_angle
 
-#: The default controller step sizes (m and rad per unit action).
-MAX_TRANSLATION = 0.03
-MAX_ROTATION = 0.2
+_DEFAULT_RANGES: Final = Randomization()
+#: The default controller step sizes (m and rad per unit action): the randomization's defaults.
+MAX_TRANSLATION: Final = _DEFAULT_RANGES.max_translation.high
+MAX_ROTATION: Final = _DEFAULT_RANGES.max_rotation.high
 
 
 def grip_site_of(observation: FloatArray) -> FloatArray:
@@ -50,7 +52,8 @@ def reach_goal_action(obs: dict[str, FloatArray], info: dict[str, Any]) -> Float
     error = quat_mul(hand_quat, quat_conj(hand_now[3:]))
     if error[0] < 0.0:
         error = -error
-    angle = 2.0 * math.acos(min(1.0, float(error[0])))
+    # atan2 keeps small angles precise where 2·acos(w) rounds them away (see rotations.py).
+    angle = float(rotation_angle(error))
     rotvec = error[1:] / max(1e-9, math.sin(angle / 2.0)) * angle if angle > 1e-6 else np.zeros(3)
     action = np.concatenate(
         (

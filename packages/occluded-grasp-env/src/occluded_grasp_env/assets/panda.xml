@@ -2,7 +2,7 @@
   Franka Emika Panda arm with its parallel gripper, written for occluded-grasp.
 
   Kinematics, inertials, joint dynamics and actuator limits follow the robosuite 1.2 Panda as
-  patched by the original system (original-system.md, section 3). Collision geometry is made of
+  patched by the original code (Wenxuan-Zhou/ungraspable, ungraspable/robosuite_env/single_arm.py). Collision geometry is made of
   primitives fitted by eye to the real link shapes: primitive contacts are far cheaper than mesh
   contacts, and the arm only ever touches the bin rim, so millimetre accuracy does not matter.
 

@@ -3,7 +3,8 @@
   resting on the bin floor against the far (+x) wall, and a see-through "target" gripper that shows
   the goal grasp.
 
-  Numbers follow original-system.md section 2. The bin body's origin is the centre of the bin floor's
+  Numbers follow the original code's bin arena (Wenxuan-Zhou/ungraspable,
+  ungraspable/robosuite_env/bin_arena.py and base_env.py). The bin body's origin is the centre of the bin floor's
   upper surface ("table_offset" in the original); moving that body (domain randomization) moves the
   bin walls and the table with it. Physics options are set by the chosen preset at load time
   (occluded_grasp_env.physics), not here. The box size and mass are set at load time too.
