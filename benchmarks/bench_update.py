@@ -82,9 +82,8 @@ def main() -> None:
 
         for variant in args.variants:
             if variant == "foreach":
-                for optim in (trainer.optim_actor, trainer.optim_critic, trainer.optim_alpha):
-                    for group in optim.param_groups:
-                        group["foreach"] = True
+                for group in trainer.optimizer.param_groups:
+                    group["foreach"] = True
             elif variant == "novmap":
                 trainer.loss.deactivate_vmap = True
                 trainer.loss._make_vmap()

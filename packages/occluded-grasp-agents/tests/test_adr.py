@@ -6,10 +6,11 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
-from occluded_grasp_agents.adr import ADR, Trial, load_adr_config
-from occluded_grasp_env import Randomization
+from occluded_grasp_agents.adr import ADR, Rounds, Trial, load_adr_config
+from occluded_grasp_env import Randomization, default_randomization
 
 
 def _config(**overrides: Any) -> dict[str, Any]:
@@ -121,3 +122,33 @@ def test_bad_config_files_are_rejected(tmp_path: Path, change: dict[str, Any], m
 def test_unknown_adr_name_lists_the_choices() -> None:
     with pytest.raises(ValueError, match=r"not one of \['none', 'multigrasp', 'physics'\]"):
         load_adr_config("harder")
+
+
+def test_rounds_last_trial_episodes_whether_trials_or_not() -> None:
+    adr = ADR(load_adr_config("multigrasp"), default_randomization("ground"), seed=0)
+    assert adr.trial_episodes == 10
+    recorded: list[float] = []
+    record = adr.record
+    adr.record = lambda trial, score: recorded.append(score) or record(trial, score)  # type: ignore[method-assign]
+    rounds = Rounds(adr)
+    is_trial = []
+    for _ in range(400):  # one episode per batch, as in training with one env
+        trial = rounds.current()
+        is_trial.append(trial is not None)
+        rounds.count(trial, [0.0])
+    by_round = np.array(is_trial).reshape(40, 10)
+    assert np.all(by_round == by_round[:, :1]), "a round is a trial or plain for all its 10 episodes"
+    assert 0.3 <= by_round[:, 0].mean() <= 0.7  # about `probability` (0.5) of the episodes, not 10/11
+    assert recorded == [0.0] * int(by_round[:, 0].sum())  # one score per trial round
+
+
+def test_a_round_counts_several_episodes_at_once_and_scores_their_mean() -> None:
+    config = {**load_adr_config("multigrasp"), "probability": 1.0, "trial_episodes": 4}
+    adr = ADR(config, default_randomization("ground"), seed=0)
+    rounds = Rounds(adr)
+    trial = rounds.current()
+    assert trial is not None and trial.episodes == 4
+    assert rounds.count(trial, [1.0, 0.0]) is None  # two of four done
+    assert rounds.state is not None and rounds.state["left"] == 2
+    assert rounds.count(trial, [1.0, 1.0]) == 0.75
+    assert rounds.state is None  # the next call starts a new round

@@ -9,7 +9,7 @@ import gymnasium
 import numpy as np
 import pytest
 import torch
-from agent_helpers import tiny_config, train
+from agent_helpers import train
 from safetensors.torch import load_file
 
 from occluded_grasp_agents import load_policy
@@ -133,25 +133,6 @@ def test_parallel_envs_with_adr_run_and_log_the_boundaries(tmp_path: Path) -> No
     assert logged.read_text().splitlines()[-1] == "160,1.5"
     state = json.loads((tmp_path / "parallel" / "state" / "trainer.json").read_text())
     assert [b["name"] for b in state["adr"]["boundaries"]] == ["goal_low", "goal_high"]
-
-
-def test_adr_rounds_last_trial_episodes_whether_trials_or_not(tmp_path: Path) -> None:
-    from occluded_grasp_agents.trainer import Trainer
-
-    trainer = Trainer(tiny_config(adr="multigrasp"), tmp_path / "rounds")
-    assert trainer.adr is not None and trainer.adr.trial_episodes == 10
-    recorded: list[float] = []
-    record = trainer.adr.record
-    trainer.adr.record = lambda trial, score: recorded.append(score) or record(trial, score)  # type: ignore[method-assign]
-    is_trial = []
-    for _ in range(400):  # one episode per batch, as in training with one env
-        trial = trainer._next_trial()
-        is_trial.append(trial is not None)
-        trainer._score_trial(trial, torch.zeros(1))
-    rounds = np.array(is_trial).reshape(40, 10)
-    assert np.all(rounds == rounds[:, :1]), "a round is a trial or plain for all its 10 episodes"
-    assert 0.3 <= rounds[:, 0].mean() <= 0.7  # about `probability` (0.5) of the episodes, not 10/11
-    assert recorded == [0.0] * int(rounds[:, 0].sum())  # one score per trial round
 
 
 def _adr_every_episode(tmp_path: Path) -> str:

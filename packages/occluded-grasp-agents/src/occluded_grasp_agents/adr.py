@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -162,6 +163,51 @@ class ADR:
     def values(self) -> dict[str, float]:
         """Each boundary's current value, for logging as ``adr/<param>_<side>``."""
         return {b.name: b.value for b in self.boundaries}
+
+
+class Rounds:
+    """Training in rounds of ``trial_episodes`` episodes, each a trial or a plain round.
+
+    Rounds last ``trial_episodes`` episodes whether they are trials or not, as the original's
+    10-episode collections do, so about ``probability`` of all episodes are trials; drawing per
+    episode instead would make nearly all of them trials. ``state`` is the running round as
+    JSON (its trial's boundary, None for a plain round; episodes left; the trial's successes),
+    saved in every checkpoint.
+    """
+
+    def __init__(self, adr: ADR, state: dict[str, Any] | None = None) -> None:
+        self.adr = adr
+        self.state = state
+
+    def current(self) -> Trial | None:
+        """The running round's trial (a new round starts if none runs), or None in a plain round."""
+        if self.state is None:
+            proposed = self.adr.propose()
+            self.state = {
+                "boundary": None if proposed is None else proposed.boundary,
+                "left": self.adr.trial_episodes,
+                "successes": [],
+            }
+        if self.state["boundary"] is None:
+            return None
+        return Trial(boundary=int(self.state["boundary"]), episodes=int(self.state["left"]))
+
+    def count(self, trial: Trial | None, final_success: Sequence[float]) -> float | None:
+        """Count finished episodes; at a trial's end, record it and return its score."""
+        if self.state is None:
+            return None
+        self.state["left"] -= len(final_success)
+        if trial is not None:
+            self.state["successes"].extend(float(s) for s in final_success)
+        if self.state["left"] > 0:
+            return None
+        successes = self.state["successes"]
+        self.state = None
+        if trial is None:
+            return None
+        score = float(np.mean(successes))
+        self.adr.record(trial, score)
+        return score
 
 
 def load_adr_config(name_or_path: str) -> dict[str, Any]:

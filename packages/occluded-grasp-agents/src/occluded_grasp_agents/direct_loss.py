@@ -46,6 +46,7 @@ class DirectSACLoss:
                 f"got {', '.join(problems)}"
             )
         self.loss = loss
+        # TorchRL's module layout, listed and tested in torchrl_internals.
         actor_net = loss.actor_network.module[0]
         self._actor_mlp: nn.Module = actor_net.module[0].module
         self._param_extractor: nn.Module = actor_net.module[1].module

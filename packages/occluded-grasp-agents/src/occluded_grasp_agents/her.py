@@ -42,6 +42,7 @@ class _WrapSafeHERReplayBuffer(HERReplayBuffer):
     """
 
     def _storage_cache_key(self, storage: Any) -> tuple[Any, ...]:
+        # A private TorchRL hook, listed and tested in torchrl_internals.
         length, cursor, full = super()._storage_cache_key(storage)
         if isinstance(cursor, torch.Tensor):
             cursor = tuple(cursor.reshape(-1).tolist())

@@ -24,6 +24,7 @@ class ClampedTargetSACLoss(SACLoss):
         super().__init__(*args, **kwargs)
 
     def _make_vmap(self) -> None:
+        # Private TorchRL hooks, listed and tested in torchrl_internals.
         super()._make_vmap()
         vmapped: Any = self._vmap_qnetworkN0  # type: ignore[has-type]
 

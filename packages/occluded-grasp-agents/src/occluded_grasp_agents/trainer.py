@@ -10,11 +10,9 @@ resumed run replays the same episodes.
 from __future__ import annotations
 
 import json
-import shutil
 import time
 import warnings
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,41 +22,38 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-from torchrl.objectives import SoftUpdate, ValueEstimators
+from torchrl.objectives import SoftUpdate, ValueEstimators, group_optimizers
 from torchrl.record.loggers import CSVLogger, TensorboardLogger
 
-from occluded_grasp_agents.adr import ADR, Trial, load_adr_config
+from occluded_grasp_agents.adr import ADR, Rounds, load_adr_config
 from occluded_grasp_agents.checkpoint import critic_state_dict, save_policy_checkpoint
 from occluded_grasp_agents.config import RUNTIME_SETTINGS, TrainConfig
 from occluded_grasp_agents.direct_loss import DirectSACLoss
 from occluded_grasp_agents.envs import make_training_env, set_ranges
 from occluded_grasp_agents.evaluate import run_episodes, summarize
 from occluded_grasp_agents.her import GEOMETRY_KEYS, make_replay_buffer, sample_minibatches
-from occluded_grasp_agents.io import (
-    flatten_state,
-    load_tensors,
-    read_json,
-    save_tensors,
-    unflatten_state,
-    write_folder_atomically,
-    write_json,
-    write_text,
-)
+from occluded_grasp_agents.io import read_json, write_json
 from occluded_grasp_agents.loss import ClampedTargetSACLoss
 from occluded_grasp_agents.machine import describe_machine
 from occluded_grasp_agents.models import NetworkSpec, make_actor, make_critic
+from occluded_grasp_agents.training_state import (
+    LOG_DIR,
+    STATE_DIR,
+    Progress,
+    TrainingState,
+    copy_logs,
+    truncate_csv_logs,
+)
 from occluded_grasp_env import MAX_EPISODE_STEPS, OccludedGraspEnv
 
 warnings.filterwarnings("ignore", message=".*WeightUpdaterBase.*", category=DeprecationWarning)
 
-STATE_DIR = "state"
 POLICY_DIR = "policy"
 #: The policy of the best evaluation so far (success rate, then mean final reward), like
 #: Stable-Baselines3's ``EvalCallback`` best model: SAC's evaluations dip between good ones.
 BEST_POLICY_DIR = "best_policy"
 #: One entry per start or resume of the run: what it ran on, from which env step.
 MACHINES_FILE = "machines.json"
-LOG_DIR = "logs"
 #: Settings a resumed run may change; a warm start may also change the env arguments, the speed
 #: options (threads, vmapped critics, the direct loss, batched sampling) and the ADR config (e.g. the
 #: multi-grasp curriculum from a policy trained on the fixed grasp).
@@ -89,23 +84,6 @@ KEEP_KEYS = (
     ("next", "is_success"),
     *GEOMETRY_KEYS,
 )
-
-
-@dataclass
-class Progress:
-    """The loop's counters; JSON in every checkpoint."""
-
-    env_steps: int = 0
-    updates: int = 0
-    batches: int = 0
-    update_debt: float = 0.0
-    next_eval: int = 0
-    wall_seconds: float = 0.0
-    last_eval: dict[str, Any] | None = None
-    #: the running ADR round: its trial's boundary (None: a plain round), episodes left, successes
-    trial: dict[str, Any] | None = None
-    best_eval: dict[str, Any] | None = None  #: the evaluation kept in ``best_policy/``
-    history: list[dict[str, Any]] = field(default_factory=list)  #: one row per evaluation
 
 
 class Trainer:
@@ -157,22 +135,33 @@ class Trainer:
             DirectSACLoss(self.loss) if config.direct_loss else self.loss
         )
         self.target_update = SoftUpdate(self.loss, tau=config.tau)
-        self.optim_actor = torch.optim.Adam(
-            self.loss.actor_network_params.values(True, True), lr=config.actor_lr
+        # One optimizer over three parameter groups, each with its own learning rate.
+        self.optimizer = group_optimizers(
+            torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr),
+            torch.optim.Adam(self.loss.qvalue_network_params.values(True, True), lr=config.critic_lr),
+            torch.optim.Adam([self.loss.log_alpha], lr=config.alpha_lr),
         )
-        self.optim_critic = torch.optim.Adam(
-            self.loss.qvalue_network_params.values(True, True), lr=config.critic_lr
-        )
-        self.optim_alpha = torch.optim.Adam([self.loss.log_alpha], lr=config.alpha_lr)
 
         # --- buffer -------------------------------------------------------------------------
         self.buffer = make_replay_buffer(
             config.buffer_size, config.batch_size, config.her_ratio, self.weights
         )
-        self.progress = Progress(next_eval=config.eval_interval or config.total_steps)
+        self.state = TrainingState(
+            config,
+            self.loss,
+            self.optimizer,
+            self.buffer,
+            self.adr,
+            Progress(next_eval=config.eval_interval or config.total_steps),
+        )
+        self.rounds = Rounds(self.adr) if self.adr is not None else None
         self.batch_frames = MAX_EPISODE_STEPS * config.num_envs
         self.collector: Collector | None = None
         self.loggers: list[Any] = []
+
+    @property
+    def progress(self) -> Progress:
+        return self.state.progress
 
     # --- running ----------------------------------------------------------------------------
 
@@ -238,7 +227,7 @@ class Trainer:
 
     def _collect_and_learn(self, iterator: Any) -> dict[str, float]:
         p, cfg = self.progress, self.config
-        trial = self._next_trial()
+        trial = self.rounds.current() if self.rounds is not None else None
         set_ranges(self.env, self.adr.ranges(trial) if self.adr is not None else {})
         deterministic = trial is not None and cfg.adr_trials == "deterministic"
         self.collector.exploration_type = (  # type: ignore[union-attr]
@@ -261,7 +250,8 @@ class Trainer:
         final_success = episodes[:, -1]["next", "is_success"].float().reshape(-1)
         p.env_steps += int(batch.numel())
         p.batches += 1
-        trial_score = self._score_trial(trial, final_success)
+        trial_score = self.rounds.count(trial, final_success.tolist()) if self.rounds is not None else None
+        p.trial = self.rounds.state if self.rounds is not None else None
 
         losses: list[dict[str, float]] = []
         start = time.perf_counter()
@@ -302,55 +292,13 @@ class Trainer:
         """
         td = self.loss_forward(sample)
         total = td["loss_actor"] + td["loss_qvalue"] + td["loss_alpha"]
-        for optim in (self.optim_actor, self.optim_critic, self.optim_alpha):
-            optim.zero_grad(set_to_none=True)
+        self.optimizer.zero_grad(set_to_none=True)
         torch.autograd.backward(total)
-        for optim in (self.optim_actor, self.optim_critic, self.optim_alpha):
-            optim.step()
+        self.optimizer.step()
         self.target_update.step()
         self.progress.updates += 1
         keys = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")
         return {key: float(td[key].detach()) for key in keys}
-
-    # --- ADR --------------------------------------------------------------------------------
-
-    def _next_trial(self) -> Trial | None:
-        """The running round's trial, or None in a plain round.
-
-        Rounds last ``trial_episodes`` episodes whether they are trials or not, as the original's
-        10-episode collections do, so about ``probability`` of all episodes are trials; drawing
-        per episode instead would make nearly all of them trials.
-        """
-        if self.adr is None:
-            return None
-        if self.progress.trial is None:
-            proposed = self.adr.propose()
-            self.progress.trial = {
-                "boundary": None if proposed is None else proposed.boundary,
-                "left": self.adr.trial_episodes,
-                "successes": [],
-            }
-        t = self.progress.trial
-        if t["boundary"] is None:
-            return None
-        return Trial(boundary=int(t["boundary"]), episodes=int(t["left"]))
-
-    def _score_trial(self, trial: Trial | None, final_success: torch.Tensor) -> float | None:
-        """Count the round's episodes; at a trial's end, record and return its score."""
-        if self.adr is None or self.progress.trial is None:
-            return None
-        t = self.progress.trial
-        t["left"] -= int(final_success.numel())
-        if trial is not None:
-            t["successes"].extend(float(s) for s in final_success)
-        if t["left"] > 0:
-            return None
-        self.progress.trial = None
-        if trial is None:
-            return None
-        score = float(np.mean(t["successes"]))
-        self.adr.record(trial, score)
-        return score
 
     # --- evaluation ---------------------------------------------------------------------------
 
@@ -390,7 +338,7 @@ class Trainer:
     def _open_loggers(self, truncate_after: int | None) -> None:
         log_dir = self.out / LOG_DIR
         if truncate_after is not None:
-            _truncate_csv_logs(log_dir / "csv", truncate_after)
+            truncate_csv_logs(log_dir / "csv", truncate_after)
         self.loggers = [
             CSVLogger(exp_name="csv", log_dir=str(log_dir)),
             TensorboardLogger(exp_name="tensorboard", log_dir=str(log_dir)),
@@ -441,7 +389,7 @@ class Trainer:
     def save(self) -> None:
         """Policy checkpoint and full training state, each written atomically."""
         self._save_policy(self.out / POLICY_DIR, self.progress.last_eval)
-        write_folder_atomically(self.out / STATE_DIR, self._write_state)
+        self.state.save(self.out / STATE_DIR)
 
     def _save_policy(self, folder: Path, evaluation: dict[str, Any] | None) -> None:
         """A loadable policy checkpoint of the current networks, and the evaluation history."""
@@ -459,30 +407,6 @@ class Trainer:
         )
         write_json(self.out / "history.json", p.history)
 
-    def _write_state(self, folder: Path) -> None:
-        save_tensors(folder / "loss.safetensors", self.loss.state_dict())
-        optim_tensors: dict[str, torch.Tensor] = {}
-        optim_skeletons = {}
-        for name, optim in self._optimizers().items():
-            tensors, skeleton = flatten_state(optim.state_dict(), prefix=name)
-            optim_tensors.update(tensors)
-            optim_skeletons[name] = skeleton
-        save_tensors(folder / "optimizers.safetensors", optim_tensors)
-        save_tensors(folder / "rng.safetensors", {"torch": torch.get_rng_state()})
-        self.buffer.dumps(str(folder / "buffer"))
-        write_json(
-            folder / "trainer.json",
-            {
-                "config": self.config.to_json(),
-                "progress": self.progress.__dict__,
-                "optimizers": optim_skeletons,
-                "adr": self.adr.state_dict() if self.adr is not None else None,
-            },
-        )
-
-    def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
-        return {"actor": self.optim_actor, "critic": self.optim_critic, "alpha": self.optim_alpha}
-
     def _warm_start(self, source: Path) -> None:
         """Continue another run's training under new env arguments, in this run's folder.
 
@@ -494,50 +418,12 @@ class Trainer:
             raise ValueError(f"--warm-start {source} is this run's own folder; use --resume")
         self._load_state(source / STATE_DIR, WARM_START_SETTINGS, flag="--warm-start")
         self.progress.best_eval = None
-        logs = source / LOG_DIR / "csv"
-        if logs.is_dir():
-            shutil.copytree(logs, self.out / LOG_DIR / "csv", dirs_exist_ok=True)
+        copy_logs(source, self.out)
 
     def _load_state(self, folder: Path, may_change: tuple[str, ...], flag: str = "--resume") -> None:
-        if not (folder / "trainer.json").is_file():
-            raise FileNotFoundError(
-                f"{folder}: no training state to continue (expected {folder / 'trainer.json'})"
-            )
-        meta = read_json(folder / "trainer.json")
-        saved = TrainConfig.from_json(meta["config"])
-        changed = {
-            k: (v, getattr(self.config, k))
-            for k, v in saved.to_json().items()
-            if k not in may_change and v != getattr(self.config, k)
-        }
-        if changed:
-            raise ValueError(
-                f"{flag} {folder.parent}: the run was started with other settings: {changed}; "
-                f"only {list(may_change)} may differ"
-            )
-        self.loss.load_state_dict(load_tensors(folder / "loss.safetensors"))
-        optim_tensors = load_tensors(folder / "optimizers.safetensors")
-        for name, optim in self._optimizers().items():
-            optim.load_state_dict(unflatten_state(meta["optimizers"][name], optim_tensors))
-        self.buffer.loads(str(folder / "buffer"))
-        same_adr = saved.adr == self.config.adr
-        if self.adr is not None and same_adr:
-            self.adr.load_state_dict(meta["adr"])
-        self.progress = Progress(**meta["progress"])
-        if not same_adr:  # a warm start under another ADR config starts its curriculum afresh
-            self.progress.trial = None
-        torch.set_rng_state(load_tensors(folder / "rng.safetensors")["torch"])
-
-
-def _truncate_csv_logs(folder: Path, last_step: int) -> None:
-    """Drop log rows written after the checkpoint a run resumes from (they are redone)."""
-    if not folder.is_dir():
-        return
-    for path in folder.rglob("*.csv"):
-        rows = [
-            line for line in path.read_text().splitlines() if line and int(line.split(",")[0]) <= last_step
-        ]
-        write_text(path, "".join(f"{row}\n" for row in rows))
+        self.state.load(folder, may_change, flag)
+        if self.adr is not None:
+            self.rounds = Rounds(self.adr, self.progress.trial)
 
 
 def is_better(evaluation: Mapping[str, Any], best: Mapping[str, Any] | None) -> bool:
