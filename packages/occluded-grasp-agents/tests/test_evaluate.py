@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
+import numpy as np
 import pytest
 
-from occluded_grasp_agents.evaluate import wilson_interval
+from occluded_grasp_agents.evaluate import Rate, run_episodes, summarize, wilson_interval
+from occluded_grasp_env import OccludedGraspEnv
 
 
 def test_wilson_interval_reaches_the_ends_exactly_at_zero_and_all_successes() -> None:
@@ -19,3 +24,55 @@ def test_wilson_interval_rejects_impossible_counts() -> None:
         wilson_interval(0, 0)
     with pytest.raises(ValueError, match=r"successes=5 must be within \[0, 4\]"):
         wilson_interval(5, 4)
+
+
+def _score_test_accepts(successes: int, n: int, p0: float, z: float = 1.96) -> bool:
+    """The Wilson interval is every p0 that the score test does not reject."""
+    return abs(successes / n - p0) <= z * math.sqrt(p0 * (1 - p0) / n)
+
+
+def wilson_by_inversion(successes: int, n: int) -> tuple[float, float]:
+    """Interval ends by bisection on the score test: no closed form shared with the code."""
+    p_hat = successes / n
+
+    def edge(outside: float) -> float:
+        inside, out = p_hat, outside
+        if _score_test_accepts(successes, n, out):
+            return out
+        for _ in range(200):
+            middle = 0.5 * (inside + out)
+            inside, out = (middle, out) if _score_test_accepts(successes, n, middle) else (inside, middle)
+        return inside
+
+    return edge(0.0), edge(1.0)
+
+
+@pytest.mark.parametrize(
+    ("successes", "n"), [(0, 20), (1, 20), (9, 20), (19, 20), (20, 20), (95, 100), (100, 100)]
+)
+def test_wilson_interval_matches_the_inverted_score_test(successes: int, n: int) -> None:
+    low, high = wilson_interval(successes, n)
+    expected_low, expected_high = wilson_by_inversion(successes, n)
+    assert low == pytest.approx(expected_low, abs=1e-9)
+    assert high == pytest.approx(expected_high, abs=1e-9)
+
+
+def test_rate_counts_only_known_flags() -> None:
+    rate = Rate.of([True, None, False, True])
+    assert rate is not None and (rate.hits, rate.n) == (2, 3) and rate.ci95 == wilson_interval(2, 3)
+    assert Rate.of([None, None]) is None
+
+
+def test_a_blow_up_is_recorded_and_never_a_success(monkeypatch: pytest.MonkeyPatch) -> None:
+    simulate = OccludedGraspEnv._simulate
+
+    def blow_up_on_the_second_step(self: OccludedGraspEnv, ticks: int, goal_at: Any = None) -> bool:
+        return True if self._steps == 1 else simulate(self, ticks, goal_at)
+
+    monkeypatch.setattr(OccludedGraspEnv, "_simulate", blow_up_on_the_second_step)
+    results = run_episodes(lambda obs: np.zeros(6), "OccludedGrasp-None-v0", {}, 2, lift=True)
+    assert [r.physics_error for r in results] == [True, True]
+    assert not any(r.success or r.lift_success for r in results)
+    summary = summarize(results)
+    assert summary.physics_errors == 2 and summary.success_rate == 0.0 and summary.lift_rate == 0.0
+    assert summary.to_json()["physics_errors"] == 2

@@ -9,7 +9,7 @@ import gymnasium
 import numpy as np
 import pytest
 import torch
-from agent_helpers import train
+from agent_helpers import tiny_config, train
 from safetensors.torch import load_file
 
 from occluded_grasp_agents import load_policy
@@ -94,10 +94,16 @@ def test_training_updated_the_networks(run_dirs: dict[str, Path]) -> None:
     policy = load_policy(run_dirs["full"] / "policy")
     assert policy.manifest["env_steps"] == 240
     assert policy.manifest["last_eval"]["env_steps"] == 240
-    fresh = train(run_dirs["full"].parent / "fresh", total_steps=40, warmup_steps=40)
-    trained = load_file(str(run_dirs["full"] / "policy" / "actor.safetensors"))
-    changed = [k for k, v in fresh.actor.state_dict().items() if not torch.equal(v, trained[k])]
-    assert changed
+    from occluded_grasp_agents.trainer import Trainer
+
+    untrained = Trainer(tiny_config(), run_dirs["full"].parent / "untrained")  # same seed, never run
+    trained_actor = load_file(str(run_dirs["full"] / "policy" / "actor.safetensors"))
+    trained_critics = load_file(str(run_dirs["full"] / "policy" / "critic.safetensors"))
+    before = {**untrained.actor.state_dict(), **untrained.critic_params()}
+    after = {**trained_actor, **trained_critics}
+    assert set(before) == set(after)
+    unchanged = [k for k, v in before.items() if torch.equal(v, after[k])]
+    assert not unchanged, f"tensors training never changed: {unchanged}"
 
 
 def test_loaded_policy_acts_in_the_env_it_names(run_dirs: dict[str, Path]) -> None:

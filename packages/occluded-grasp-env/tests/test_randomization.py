@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from env_helpers import make
 
-from occluded_grasp_env import Randomization, Range
+from occluded_grasp_env import Randomization, Range, grasp_pose
 from occluded_grasp_env.rotations import quat_rotate
 
 
@@ -110,8 +110,15 @@ def test_wall_penalty_follows_the_episodes_occlusion_type_unless_set() -> None:
 def test_goal_ranges(env_id: str, goal_range: object, bounds: tuple[float, float]) -> None:
     env = make(env_id, goal_range=goal_range).unwrapped
     assert env.randomization.goal.as_tuple() == bounds
-    goals = {tuple(env.reset(seed=s)[0]["desired_goal"].round(6)) for s in range(4)}
-    assert len(goals) == 4
+    desired = set()
+    for seed in range(6):
+        obs, _ = env.reset(seed=seed)
+        u = env._episode["goal"]  # the goal drawn for this episode
+        assert bounds[0] <= u <= bounds[1], (seed, u, bounds)
+        expected = grasp_pose(u, 0.5 * env._object_size, env.occlusion_type)
+        np.testing.assert_allclose(obs["desired_goal"], expected, rtol=0, atol=1e-12)
+        desired.add(tuple(obs["desired_goal"].round(6)))
+    assert len(desired) == 6  # a range, not one fixed goal
 
 
 def test_randomization_round_trips_through_a_dict() -> None:

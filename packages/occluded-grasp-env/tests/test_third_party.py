@@ -30,9 +30,27 @@ def test_stable_baselines3_sac_with_her_runs() -> None:
     assert model.num_timesteps == 200
     buffer = model.replay_buffer
     assert buffer.size() > 0
-    obs, _ = env.reset(seed=0)
+    obs, info = env.reset(seed=0)
     action, _ = model.predict(obs, deterministic=True)
     assert action.shape == (6,) and np.all(np.abs(action) <= 1.0)
+
+    # SB3 relabels with the env's compute_reward; recompute it from the sampled transitions. The
+    # next observation holds the box pose that the transition's info recorded (no observation
+    # noise by default), and this task has fixed floor and wall geometry.
+    batch = buffer.sample(256, env=model.get_vec_normalize_env())
+    desired = batch.observations["desired_goal"].numpy()
+    achieved = batch.next_observations["achieved_goal"].numpy()
+    n = len(desired)
+    geometry = {
+        "object_pose": batch.next_observations["observation"].numpy()[:, 7:14],
+        "floor_z": np.full(n, info["floor_z"]),
+        "wall_x": np.full(n, info["wall_x"]),
+        "wall_penalty": np.full(n, info["wall_penalty"]),
+    }
+    expected = env.unwrapped.compute_reward(achieved, desired, geometry)
+    np.testing.assert_allclose(batch.rewards.numpy().reshape(-1), expected, rtol=1e-6, atol=1e-6)
+    relabelled = ~np.all(np.isclose(desired, obs["desired_goal"]), axis=1)
+    assert relabelled.mean() > 0.5  # most of the batch carries future achieved goals
 
 
 def test_torchrl_gym_env_passes_check_env_specs() -> None:

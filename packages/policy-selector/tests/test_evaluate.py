@@ -60,11 +60,30 @@ def test_oracle_and_size_selectors_choose_right_on_mixed_scenarios() -> None:
 def test_selection_accuracy_counts_wrong_choices() -> None:
     # The constant-Q selector always takes "side": right on side/none, wrong on ground.
     results = run_scenario(_policy(QValueSelector()), "mixed", 6)
-    wrong = sum(r.occlusion == "ground" for r in results)
+    assert {r.chosen for r in results} == {"side"}
+    wrong = [r for r in results if r.chosen != r.expected]
+    assert wrong, "these seeds must draw a ground box, which the constant-Q rule gets wrong"
+    assert all(r.occlusion == "ground" and r.expected == "ground" for r in wrong)
     summary = summarize_scenario("mixed", results)
-    assert summary.selection_accuracy == pytest.approx(1 - wrong / 6)
+    assert summary.selection_accuracy == pytest.approx(1 - len(wrong) / 6)
+    assert summary.selection_accuracy < 1.0
     low, high = summary.selection_ci95
     assert low <= summary.selection_accuracy <= high
+
+
+def test_a_blow_up_is_recorded_and_never_a_success(monkeypatch: pytest.MonkeyPatch) -> None:
+    from occluded_grasp_env import OccludedGraspEnv
+
+    simulate = OccludedGraspEnv._simulate
+
+    def blow_up_on_the_second_step(self: OccludedGraspEnv, ticks: int, goal_at: Any = None) -> bool:
+        return True if self._steps == 1 else simulate(self, ticks, goal_at)
+
+    monkeypatch.setattr(OccludedGraspEnv, "_simulate", blow_up_on_the_second_step)
+    results = run_scenario(_policy(OracleSelector()), "none", 2, lift=True)
+    assert all(r.physics_error and not r.success and r.lift_success is False for r in results)
+    summary = summarize_scenario("none", results)
+    assert summary.physics_errors == 2 and summary.success_rate == 0.0
 
 
 def test_episodes_are_deterministic_and_seeded() -> None:
