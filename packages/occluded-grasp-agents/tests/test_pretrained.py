@@ -1,13 +1,26 @@
-"""The shipped pretrained policies: they load, record their evaluation, and reproduce it."""
+"""The shipped pretrained policies: they load, their manifests agree with the published
+evaluation, and recorded episodes (successes and failures) replay as recorded."""
 
 from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
 
 import pytest
 
 from occluded_grasp_agents import load_policy, pretrained_names
+from occluded_grasp_agents.cli import explicit_fields, train_parser
 from occluded_grasp_agents.evaluate import run_episodes
+from occluded_grasp_agents.machine import cpu_model
 
 SHIPPED = ("ground", "side")
+DOCS_RESULTS = Path(__file__).resolve().parents[3] / "docs" / "results"
+
+
+def _cases(name: str) -> list[tuple[str, dict[str, Any]]]:
+    return list(load_policy(name).manifest["evaluation"].items())
 
 
 def test_the_ground_and_side_policies_are_shipped() -> None:
@@ -21,33 +34,91 @@ def test_both_policies_run_in_one_env_layout() -> None:
     assert ground.env_id == "OccludedGrasp-Ground-v0" and side.env_id == "OccludedGrasp-Side-v0"
 
 
-def test_the_side_policy_was_evaluated_on_the_unoccluded_task_too() -> None:
-    evaluation = load_policy("side").manifest["evaluation"]
-    assert evaluation["OccludedGrasp-None-v0"]["env_id"] == "OccludedGrasp-None-v0"
+def _wilson_by_inversion(hits: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Bisection on the score test, independent of the package's closed form."""
+    p_hat = hits / n
+
+    def accepted(p0: float) -> bool:
+        return abs(p_hat - p0) <= z * math.sqrt(p0 * (1 - p0) / n)
+
+    def edge(outside: float) -> float:
+        inside = p_hat
+        if accepted(outside):
+            return outside
+        for _ in range(200):
+            middle = 0.5 * (inside + outside)
+            inside, outside = (middle, outside) if accepted(middle) else (inside, middle)
+        return inside
+
+    return edge(0.0), edge(1.0)
 
 
 @pytest.mark.parametrize("name", SHIPPED)
-def test_manifest_records_the_evaluation_and_how_to_reproduce_it(name: str) -> None:
+def test_manifest_rates_follow_from_the_recorded_failures(name: str) -> None:
+    for case, evaluation in _cases(name):
+        n = evaluation["episodes"]
+        assert n == 100, case
+        for rate, failed in (("success", "failed_seeds"), ("lift", "lift_failed_seeds")):
+            seeds = evaluation[failed]
+            assert len(set(seeds)) == len(seeds)
+            assert all(evaluation["first_seed"] <= s < evaluation["first_seed"] + n for s in seeds)
+            hits = n - len(seeds)
+            assert evaluation[f"{rate}_rate"] == hits / n, (case, rate)
+            low, high = _wilson_by_inversion(hits, n)
+            assert evaluation[f"{rate}_ci95"] == [pytest.approx(low, abs=1e-9), pytest.approx(high, abs=1e-9)]
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_manifest_matches_the_published_evaluation(name: str) -> None:
+    """``docs/results/<name>/evaluation.json`` is what the Results page cites."""
     manifest = load_policy(name).manifest
-    evaluation = manifest["evaluation"]
-    assert {"fast", "reference"} <= set(evaluation)
-    for case in evaluation.values():
-        assert case["episodes"] == 100
-        assert 0.0 <= case["success_rate"] <= 1.0
-        low, high = case["success_ci95"]
-        assert low <= case["success_rate"] <= high
-        assert len(case["failed_seeds"]) == round(100 * (1 - case["success_rate"]))
-    assert evaluation["reference"]["env_kwargs"]["physics"] == "reference"
-    training = manifest["training"]
-    assert training["command"].startswith("occluded-grasp-train ")
-    assert training["checkpoint_env_steps"] == manifest["env_steps"]
+    published = json.loads((DOCS_RESULTS / name / "evaluation.json").read_text())
+    for key in ("evaluation", "training", "machine"):
+        assert manifest[key] == published[key], key
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_recorded_command_matches_the_checkpoint_settings(name: str) -> None:
+    """Every flag of the recorded command is the checkpoint's setting (a run may be stopped early)."""
+    manifest = load_policy(name).manifest
+    command = manifest["training"]["command"].split()
+    assert command[0] == "occluded-grasp-train"
+    config = manifest["train_config"]
+    given = explicit_fields(command[1:])
+    args = train_parser().parse_args(command[1:])
+    for field in given:
+        if field == "total_steps":
+            assert manifest["training"]["checkpoint_env_steps"] <= getattr(args, field)
+            assert manifest["training"]["checkpoint_env_steps"] <= config[field]
+            continue
+        assert getattr(args, field) == config[field], field
     assert manifest["machine"]["cores"] >= 1
 
 
-@pytest.mark.parametrize("name", SHIPPED)
-def test_first_evaluation_episodes_reproduce_the_recorded_outcome(name: str) -> None:
+def _replay_seeds(evaluation: dict[str, Any]) -> list[int]:
+    """The first two seeds and every recorded failure (of the policy phase or the lift)."""
+    first = evaluation["first_seed"]
+    return sorted({first, first + 1, *evaluation["failed_seeds"], *evaluation["lift_failed_seeds"]})
+
+
+def _replayable(name: str) -> list[tuple[str, str, int]]:
+    return [(name, case, seed) for case, evaluation in _cases(name) for seed in _replay_seeds(evaluation)]
+
+
+@pytest.mark.parametrize(("name", "case", "seed"), [c for n in SHIPPED for c in _replayable(n)])
+def test_recorded_episodes_replay_as_recorded(name: str, case: str, seed: int) -> None:
     policy = load_policy(name)
-    fast = policy.manifest["evaluation"]["fast"]
-    results = run_episodes(policy.act, policy.env_id, policy.env_kwargs, 2, seed_base=fast["first_seed"])
-    for result in results:
-        assert result.success == (result.seed not in fast["failed_seeds"]), result
+    evaluation = policy.manifest["evaluation"][case]
+    if (
+        evaluation["env_kwargs"].get("physics") == "reference"
+        and policy.manifest["machine"]["cpu"] != cpu_model()
+    ):
+        # Measured: the reference physics' floats differ between the AMD and Intel machines, and
+        # one of the Side policy's 100 reference episodes (seed 1000026) flips; fast physics does not.
+        pytest.skip(f"recorded on {policy.manifest['machine']['cpu']}, this is {cpu_model()}")
+    (result,) = run_episodes(
+        policy.act, evaluation["env_id"], evaluation["env_kwargs"], 1, lift=True, seed_base=seed
+    )
+    assert result.success == (seed not in evaluation["failed_seeds"]), result
+    assert result.lift_success == (seed not in evaluation["lift_failed_seeds"]), result
+    assert not result.physics_error

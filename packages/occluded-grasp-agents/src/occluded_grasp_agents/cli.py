@@ -45,7 +45,8 @@ def explicit_fields(argv: list[str]) -> list[str]:
     return sorted(name for name, value in vars(given).items() if value is not unset)
 
 
-def train_main(argv: list[str] | None = None) -> int:
+def train_parser() -> argparse.ArgumentParser:
+    """``occluded-grasp-train``'s options: one per ``TrainConfig`` field, plus the run folder."""
     parser = argparse.ArgumentParser(
         prog="occluded-grasp-train",
         description="Train a SAC + HER (+ ADR) policy on an occluded-grasp env, resumably.",
@@ -60,6 +61,11 @@ def train_main(argv: list[str] | None = None) -> int:
         "only --total-steps, --progress/--no-progress and --checkpoint-minutes may be given)",
     )
     add_config_arguments(parser)
+    return parser
+
+
+def train_main(argv: list[str] | None = None) -> int:
+    parser = train_parser()
     args = parser.parse_args(argv)
     _environment()
     if args.resume is not None:
