@@ -43,3 +43,26 @@ def test_lift_at_end_reports_lift_success_on_the_last_step() -> None:
     assert not info["lift_success"]
     info = move_grip_site(env, [box[0], 0.0, box[2] + 0.01], 6)
     assert info["lift_success"]
+
+
+def test_a_short_horizon_lifts_once_and_reports_it_from_then_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    env = make("OccludedGrasp-None-v0", joint_noise=0.0, lift_at_end=True, horizon=12)
+    _, info = env.reset(seed=0)
+    u = env.unwrapped
+    lifts = []
+    lift = u._grasp_and_lift
+    monkeypatch.setattr(u, "_grasp_and_lift", lambda: lifts.append(1) or lift())
+    box = info["object_pose"][:3]
+    move_grip_site(env, [box[0], 0.0, 0.17], 6)
+    info = move_grip_site(env, [box[0], 0.0, box[2] + 0.01], 6)  # step 12: the lift
+    assert info["lift_success"] and len(lifts) == 1
+    info = move_grip_site(env, [box[0], 0.0, 0.3], 3)  # later steps of the 40 the time limit allows
+    assert info["lift_success"] and len(lifts) == 1
+
+
+def test_the_controller_needs_a_scene() -> None:
+    from occluded_grasp_env import Gains, OperationalSpaceController
+
+    controller = OperationalSpaceController("osc6d", "impedance", Gains())
+    with pytest.raises(RuntimeError, match=r"bind\(model, data, ids\) must come first"):
+        controller.torques()
