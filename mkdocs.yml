@@ -3,6 +3,9 @@ site_description: Learning to grasp the ungraspable, reproducible with pip insta
 repo_name: occluded-grasp
 docs_dir: docs
 strict: true
+validation:
+  anchors: warn
+  unrecognized_links: warn
 theme:
   name: material
   features:
@@ -15,8 +18,22 @@ nav:
   - Training: training.md
   - Policy selection: selector.md
   - Results: results.md
+  - Tutorials:
+      - tutorials/index.md
+      - Gymnasium and Stable-Baselines3: tutorials/gymnasium-and-sb3.md
+      - Train and evaluate your own policy: tutorials/train-and-evaluate.md
+      - Your own selector: tutorials/own-selector.md
+      - An ADR config: tutorials/adr-config.md
+  - API reference:
+      - occluded_grasp_env: api/occluded-grasp-env.md
+      - occluded_grasp_agents: api/occluded-grasp-agents.md
+      - policy_selector: api/policy-selector.md
   - Design: design.md
   - Differences from the original: differences.md
+  - Experiments:
+      - experiments/index.md
+      - Experiment journal: experiments/journal.md
+      - Speed of the training loop: experiments/speed.md
 markdown_extensions:
   - admonition
   - attr_list

@@ -114,11 +114,18 @@ def demo(session: nox.Session) -> None:
 
 @nox.session(python="3.11")
 def bench(session: nox.Session) -> None:
-    """Benchmarks (never in CI): env throughput vs the physics floor; training loop vs bare loops."""
+    """Benchmarks (never in CI), written to docs/experiments/data: env throughput against the
+    physics floor, the physics checks, and the training loop against bare updates and env steps."""
     install_project(session)
-    session.run("python", str(ROOT / "benchmarks" / "bench_env.py"), env=ENV)
-    session.run("python", str(ROOT / "benchmarks" / "check_physics.py"), env=ENV)
-    session.run("python", str(ROOT / "benchmarks" / "bench_agents.py"), *session.posargs, env=ENV)
+    out = ROOT / "docs" / "experiments" / "data"
+    bench = ROOT / "benchmarks"
+    session.run("python", str(bench / "bench_env.py"), "--json", str(out / "bench-env.json"), env=ENV)
+    session.run("python", str(bench / "check_physics.py"), env=ENV)
+    for threads in ("1", "2"):
+        json_out = str(out / f"bench-agents-{threads}-threads.json")
+        session.run(
+            "python", str(bench / "bench_agents.py"), "--threads", threads, "--json", json_out, env=ENV
+        )
 
 
 @nox.session(python="3.11")

@@ -5,7 +5,7 @@ everything else (the collector, policy inference, buffer writes, logging): that 
 loop's own overhead. The bare loops measure the first two alone: plain ``env.step`` on the
 Gymnasium env and ``Trainer.update(buffer.sample())`` on the filled buffer.
 
-    python scripts/bench_agents.py [--steps 2000] [--hidden 256 256] [--batch 256] [--utd 1]
+    python benchmarks/bench_agents.py [--steps 2000] [--hidden 256 256] [--batch 256] [--utd 1]
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import torch
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.config import TrainConfig
 from occluded_grasp_agents.io import write_json
+from occluded_grasp_agents.machine import describe_machine
 from occluded_grasp_agents.trainer import Trainer
 
 
@@ -124,7 +125,7 @@ def main() -> None:
         f"bookkeeping {loop_s - in_loop['collect_seconds'] - in_loop['update_seconds']:.1f} s"
     )
     if args.json:
-        write_json(args.json, result)
+        write_json(args.json, {**result, "machine": describe_machine(), "args": vars(args) | {"json": None}})
 
 
 if __name__ == "__main__":

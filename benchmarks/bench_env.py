@@ -12,7 +12,7 @@ that training spends most of its time in).
 The machine is noisy, so every case runs ``--repeats`` times, interleaved with the other cases,
 and the table gives medians.
 
-    python scripts/bench_env.py [--steps 200] [--repeats 3] [--json FILE]
+    python benchmarks/bench_env.py [--steps 200] [--repeats 3] [--json FILE]
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ import numpy as np
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.io import write_json
+from occluded_grasp_agents.machine import describe_machine
 from occluded_grasp_env.scripted import move_towards
 
 CASES = [
@@ -129,7 +130,7 @@ def main() -> None:
         speedup[actions] = by["fast"]["env_steps_per_s"] / by["reference"]["env_steps_per_s"]
         print(f"fast / reference (osc6d, {actions} actions): {speedup[actions]:.1f}x")
     if args.json:
-        write_json(args.json, {"rows": rows, "fast_over_reference": speedup})
+        write_json(args.json, {"rows": rows, "fast_over_reference": speedup, "machine": describe_machine()})
 
 
 if __name__ == "__main__":

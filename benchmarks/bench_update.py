@@ -15,7 +15,7 @@ Before those, it times drawing the minibatches themselves: one ``buffer.sample()
 against ``sample_minibatches`` (all of a collection's minibatches in one call, as
 ``--batched-sampling`` does).
 
-    python scripts/bench_update.py [--threads 1] [--updates 300]
+    python benchmarks/bench_update.py [--threads 1] [--updates 300]
         [--variants base foreach novmap direct compile]
 """
 

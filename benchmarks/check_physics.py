@@ -4,7 +4,7 @@ Each row is one scripted motion from the same start state; the numbers should ag
 "reference" (original) and "fast" presets. Pass ``--preset NAME`` to add a preset of your own
 (for example after editing ``occluded_grasp_env.physics.PRESETS``).
 
-    python scripts/check_physics.py
+    python benchmarks/check_physics.py
 """
 
 from __future__ import annotations

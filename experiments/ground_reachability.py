@@ -12,7 +12,7 @@ solution for that tilt (margin 0.1) and the box leaning on the wall, lets the bo
 few env steps with zero actions, and reports the env's success and its grasp-and-lift. At 90°
 the box stands on its far face, taller than the wall, and the grasp has one finger over the wall.
 
-    python scripts/ground_reachability.py [--tilts 30 35 40 45 50] [--margins 0.1 0.05 0]
+    python experiments/ground_reachability.py [--tilts 30 35 40 45 50] [--margins 0.1 0.05 0]
         [--settle 45]
 """
 

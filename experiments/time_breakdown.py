@@ -1,6 +1,6 @@
 """Where a training run's wall time went: updates, collection, and both against the machine's speed.
 
-    python scripts/time_breakdown.py RUN_OR_DOCS_FOLDER... [--until 60000]
+    python experiments/time_breakdown.py RUN_OR_DOCS_FOLDER... [--until 60000]
 
 Reads the run's own logs (``logs/csv/scalars/train/*.csv`` in a run folder, or the flattened
 ``train_*.csv`` copies under ``docs/results/``). The machine's speed drifts by up to 30 % over

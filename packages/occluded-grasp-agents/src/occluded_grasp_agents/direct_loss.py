@@ -3,7 +3,7 @@
 Why this exists: on this project's 2-core CPU one SAC update at 2 × 256 and batch 256 costs
 about 9 ms of tensor arithmetic, and TorchRL's ``SACLoss.forward`` (tensordicts, parameter
 swaps into the modules, the value estimator's bookkeeping) adds about 3.5 ms on top
-(``scripts/bench_update.py``). In a whole five-update Ground run that was 10 % of the update
+(``benchmarks/bench_update.py``). In a whole five-update Ground run that was 10 % of the update
 time, 16 % at equal machine speed (docs/results.md).
 
 :class:`DirectSACLoss` does the arithmetic of ``ClampedTargetSACLoss`` with

@@ -73,7 +73,7 @@ def sample_minibatches(buffer: HERReplayBuffer, batch_size: int, count: int) -> 
     Between two collections the buffer does not change, so the minibatches of all the updates
     that follow a collection can be drawn at once: one call to TorchRL's sampler (indices, future
     goals, relabelled rewards) instead of ``count`` (one call costs 1.0–1.2 ms on CPU, against
-    0.2–0.8 ms per minibatch drawn together: ``scripts/bench_update.py``). The buffer
+    0.2–0.8 ms per minibatch drawn together: ``benchmarks/bench_update.py``). The buffer
     relabels the *first* ``her_ratio`` of what it returns, so minibatch ``k`` takes every
     ``count``-th transition starting at ``k``: each keeps the relabelled transitions first, as a
     single ``buffer.sample()`` does, with the same number of them up to one.
