@@ -5,7 +5,8 @@ Trains 1,400 Ground env steps (1,000 warm-up, then five updates per step: 2,000 
 equal arguments print the same fingerprint; whether ``--threads 1`` and ``--threads 2`` do is
 what this measures.
 
-    python experiments/thread_fingerprint.py --threads 1 --seed 0 [--target-entropy-per-dim -1] [--no-direct-loss]
+    python experiments/thread_fingerprint.py --threads 1 --seed 0 [--target-entropy-per-dim -1] \
+        [--no-direct-loss]
 
 ``--gradients`` instead fills the buffer with the 1,000 warm-up steps, draws one batch, and
 prints every loss and gradient that differs between one and two threads on that batch: where

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import gymnasium
 import numpy as np
@@ -231,17 +232,34 @@ def test_looped_critics_train_the_same_networks_up_to_rounding(
     assert warm.progress.env_steps == 280 and warm.loss.deactivate_vmap
 
 
-def test_batched_sampling_does_the_same_updates_from_one_draw(
-    run_dirs: dict[str, Path], tmp_path: Path
+@pytest.mark.parametrize("batched", [False, True])
+def test_batched_sampling_draws_each_collections_minibatches_in_one_call(
+    batched: bool, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    batched = train(tmp_path / "batched", total_steps=240, batched_sampling=True)
-    state = json.loads((run_dirs["full"] / "state" / "trainer.json").read_text())
-    assert batched.progress.updates == state["progress"]["updates"] > 0
-    per_update = load_file(str(run_dirs["full"] / "policy" / "actor.safetensors"))
-    together = load_file(str(tmp_path / "batched" / "policy" / "actor.safetensors"))
-    assert all(torch.isfinite(v).all() for v in together.values())
-    # the same number of updates from another random stream: other weights
-    assert any(not torch.equal(per_update[k], together[k]) for k in per_update)
+    from occluded_grasp_agents.trainer import Trainer
+
+    trainer = Trainer(tiny_config(total_steps=240, batched_sampling=batched), tmp_path / "run")
+    draws: list[int] = []
+    minibatches: list[int] = []
+    sample, update = trainer.buffer.sample, trainer.update
+
+    def counted_sample(*args: Any, **kwargs: Any) -> Any:
+        drawn = sample(*args, **kwargs)
+        draws.append(drawn.shape[0])
+        return drawn
+
+    def counted_update(minibatch: Any) -> Any:
+        minibatches.append(minibatch.shape[0])
+        return update(minibatch)
+
+    monkeypatch.setattr(trainer.buffer, "sample", counted_sample)
+    monkeypatch.setattr(trainer, "update", counted_update)
+    progress = trainer.run()
+    # 40-step episodes, updates from 120 steps on: 4 collections of 40 updates each
+    assert progress.updates == len(minibatches) == 160
+    assert set(minibatches) == {32}
+    assert draws == ([32 * 40] * 4 if batched else [32] * 160)
+    assert all(torch.isfinite(v).all() for v in trainer.actor.state_dict().values())
 
 
 def test_target_entropy_is_set_per_action_dimension(tmp_path: Path) -> None:
