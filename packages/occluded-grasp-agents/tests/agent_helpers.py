@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -30,3 +31,25 @@ def train(out: Path, resume: bool = False, **overrides: Any) -> Any:
     trainer = Trainer(tiny_config(**overrides), out)
     trainer.run(resume=resume)
     return trainer
+
+
+def wilson_by_inversion(hits: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson interval as the set of p0 the score test accepts, found by bisection.
+
+    Independent of the package's closed form, so a test can hold one against the other.
+    """
+    p_hat = hits / n
+
+    def accepted(p0: float) -> bool:
+        return abs(p_hat - p0) <= z * math.sqrt(p0 * (1 - p0) / n)
+
+    def edge(outside: float) -> float:
+        inside = p_hat
+        if accepted(outside):
+            return outside
+        for _ in range(200):
+            middle = 0.5 * (inside + outside)
+            inside, outside = (middle, outside) if accepted(middle) else (inside, middle)
+        return inside
+
+    return edge(0.0), edge(1.0)

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 import pytest
+from agent_helpers import wilson_by_inversion
 
 from occluded_grasp_agents.evaluate import Rate, run_episodes, summarize, wilson_interval
 from occluded_grasp_env import OccludedGraspEnv
@@ -24,27 +24,6 @@ def test_wilson_interval_rejects_impossible_counts() -> None:
         wilson_interval(0, 0)
     with pytest.raises(ValueError, match=r"successes=5 must be within \[0, 4\]"):
         wilson_interval(5, 4)
-
-
-def _score_test_accepts(successes: int, n: int, p0: float, z: float = 1.96) -> bool:
-    """The Wilson interval is every p0 that the score test does not reject."""
-    return abs(successes / n - p0) <= z * math.sqrt(p0 * (1 - p0) / n)
-
-
-def wilson_by_inversion(successes: int, n: int) -> tuple[float, float]:
-    """Interval ends by bisection on the score test: no closed form shared with the code."""
-    p_hat = successes / n
-
-    def edge(outside: float) -> float:
-        inside, out = p_hat, outside
-        if _score_test_accepts(successes, n, out):
-            return out
-        for _ in range(200):
-            middle = 0.5 * (inside + out)
-            inside, out = (middle, out) if _score_test_accepts(successes, n, middle) else (inside, middle)
-        return inside
-
-    return edge(0.0), edge(1.0)
 
 
 @pytest.mark.parametrize(

@@ -4,11 +4,11 @@ evaluation, and recorded episodes (successes and failures) replay as recorded.""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 import pytest
+from agent_helpers import wilson_by_inversion
 
 from occluded_grasp_agents import load_policy, pretrained_names
 from occluded_grasp_agents.cli import explicit_fields, train_parser
@@ -34,25 +34,6 @@ def test_both_policies_run_in_one_env_layout() -> None:
     assert ground.env_id == "OccludedGrasp-Ground-v0" and side.env_id == "OccludedGrasp-Side-v0"
 
 
-def _wilson_by_inversion(hits: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """Bisection on the score test, independent of the package's closed form."""
-    p_hat = hits / n
-
-    def accepted(p0: float) -> bool:
-        return abs(p_hat - p0) <= z * math.sqrt(p0 * (1 - p0) / n)
-
-    def edge(outside: float) -> float:
-        inside = p_hat
-        if accepted(outside):
-            return outside
-        for _ in range(200):
-            middle = 0.5 * (inside + outside)
-            inside, outside = (middle, outside) if accepted(middle) else (inside, middle)
-        return inside
-
-    return edge(0.0), edge(1.0)
-
-
 @pytest.mark.parametrize("name", SHIPPED)
 def test_manifest_rates_follow_from_the_recorded_failures(name: str) -> None:
     for case, evaluation in _cases(name):
@@ -64,7 +45,7 @@ def test_manifest_rates_follow_from_the_recorded_failures(name: str) -> None:
             assert all(evaluation["first_seed"] <= s < evaluation["first_seed"] + n for s in seeds)
             hits = n - len(seeds)
             assert evaluation[f"{rate}_rate"] == hits / n, (case, rate)
-            low, high = _wilson_by_inversion(hits, n)
+            low, high = wilson_by_inversion(hits, n)
             assert evaluation[f"{rate}_ci95"] == [pytest.approx(low, abs=1e-9), pytest.approx(high, abs=1e-9)]
 
 
