@@ -4,6 +4,8 @@ python3 -m nox -s tests      # the test suite, against the three packages built 
 python3 -m nox -s demo       # the main job: both selectors with the pretrained policies, videos
 python3 -m nox -s lint typecheck docs
 python3 -m nox -s bench      # benchmarks (never in CI)
+python3 -m nox -s smoke      # the wheels on the other supported Pythons, a smoke subset
+python3 -m nox -s dist       # sdists and wheels into dist/, twine check, sizes
 """
 
 from __future__ import annotations
@@ -24,7 +26,11 @@ PACKAGES = [
 SOURCES = [str(p / "src") for p in PACKAGES]
 #: Maintainers' commands, benchmarks and the experiments' one-off tools: linted and type-checked too.
 TOOLS = [str(ROOT / folder) for folder in ("scripts", "benchmarks", "experiments")]
-TEST_EXTRAS = ["pytest", "hypothesis", "stable-baselines3"]
+TEST_EXTRAS = ["pytest", "hypothesis", "stable-baselines3", "build", "twine"]
+#: The README's test command runs on this Python; ``smoke`` checks the wheels on the others.
+MAIN_PYTHON = "3.11"
+OTHER_PYTHONS = ["3.12", "3.13"]
+SMOKE_TESTS = str(ROOT / "packages" / "policy-selector" / "tests" / "test_smoke.py")
 ENV = {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "PYTHONWARNINGS": "default"}
 
 nox.options.default_venv_backend = "venv"
@@ -64,11 +70,8 @@ def install_project(session: nox.Session, *extra: str) -> None:
     pip(session, *wheels, *extra)
 
 
-@nox.session(python="3.11")
-def tests(session: nox.Session) -> None:
-    """pytest over every package, against the installed wheels."""
-    install_project(session, *TEST_EXTRAS)
-    args = session.posargs or [str(p / "tests") for p in PACKAGES]
+def run_pytest(session: nox.Session, *args: str) -> None:
+    """pytest against the installed wheels; pytest's "no tests ran" is a broken run, not a pass."""
     # Run from a scratch folder so the sources in packages/*/src can never shadow the wheels.
     with session.chdir(session.create_tmp()):
         try:
@@ -84,12 +87,46 @@ def tests(session: nox.Session) -> None:
                 env=ENV,
             )
         except CommandFailed as err:
-            if err.return_code == 5:  # pytest's "no tests ran" is a broken test run, not a pass
+            if err.return_code == 5:
                 session.error("pytest collected no tests: the test paths or markers are wrong")
             raise
 
 
-@nox.session(python="3.11")
+@nox.session(python=MAIN_PYTHON)
+def tests(session: nox.Session) -> None:
+    """pytest over every package, against the installed wheels."""
+    install_project(session, *TEST_EXTRAS)
+    run_pytest(session, *(session.posargs or [str(p / "tests") for p in PACKAGES]))
+
+
+@nox.session(python=OTHER_PYTHONS)
+def smoke(session: nox.Session) -> None:
+    """The three wheels on another supported Python: make, reset, step, load_policy, a selector episode.
+
+    torch 2.13.0 has a CPU build on this project's machines for Python 3.11 only; on other
+    Pythons pip takes PyPI's (CUDA) build, which runs on the CPU as well (about 2.6 GB).
+    """
+    install_project(session, "pytest")
+    run_pytest(session, SMOKE_TESTS)
+
+
+@nox.session(python=MAIN_PYTHON)
+def dist(session: nox.Session) -> None:
+    """An sdist and a wheel per package into dist/ (each wheel built from its sdist), checked by twine."""
+    pip(session, "build", "twine", "hatchling")
+    out = ROOT / "dist"
+    out.mkdir(exist_ok=True)
+    for old in [*out.glob("*.whl"), *out.glob("*.tar.gz")]:
+        old.unlink()
+    for package in PACKAGES:
+        session.run("python", "-m", "build", "--no-isolation", "--outdir", str(out), str(package))
+    built = sorted([*out.glob("*.whl"), *out.glob("*.tar.gz")])
+    session.run("python", "-m", "twine", "check", "--strict", *map(str, built))
+    for path in built:
+        session.log(f"{path.name}: {path.stat().st_size / 1e6:.2f} MB")
+
+
+@nox.session(python=MAIN_PYTHON)
 def lint(session: nox.Session) -> None:
     """ruff lint and format check."""
     pip(session, "ruff")
@@ -97,14 +134,14 @@ def lint(session: nox.Session) -> None:
     session.run("ruff", "format", "--check", ".")
 
 
-@nox.session(python="3.11")
+@nox.session(python=MAIN_PYTHON)
 def typecheck(session: nox.Session) -> None:
     """mypy over every package's sources."""
     install_project(session, "mypy", *TEST_EXTRAS)
     session.run("mypy", *SOURCES, *TOOLS, env=ENV)
 
 
-@nox.session(python="3.11")
+@nox.session(python=MAIN_PYTHON)
 def demo(session: nox.Session) -> None:
     """The main job: both selectors over the pretrained policies on the three situations, to out/demo."""
     install_project(session)
@@ -112,7 +149,7 @@ def demo(session: nox.Session) -> None:
     session.run("policy-selector", "demo", "--out", out, env=ENV)
 
 
-@nox.session(python="3.11")
+@nox.session(python=MAIN_PYTHON)
 def bench(session: nox.Session) -> None:
     """Benchmarks (never in CI), written to docs/experiments/data: env throughput against the
     physics floor, the physics checks, and the training loop against bare updates and env steps."""
@@ -128,7 +165,7 @@ def bench(session: nox.Session) -> None:
         )
 
 
-@nox.session(python="3.11")
+@nox.session(python=MAIN_PYTHON)
 def docs(session: nox.Session) -> None:
     """Build the documentation site strictly (warnings are errors)."""
     pip(session, "mkdocs-material", "mkdocstrings[python]")
