@@ -11,6 +11,8 @@ python3 -m nox -s dist       # sdists and wheels into dist/, twine check, sizes
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
 from pathlib import Path
 
 import nox
@@ -33,6 +35,27 @@ OTHER_PYTHONS = ["3.12", "3.13"]
 SMOKE_TESTS = str(ROOT / "packages" / "policy-selector" / "tests" / "test_smoke.py")
 ENV = {"MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "PYTHONWARNINGS": "default"}
 
+
+def _expose_pyenv_interpreters() -> None:
+    """Let nox find ``python3.12`` and ``python3.13`` where pyenv installed them.
+
+    pyenv's shims run only the versions ``PYENV_VERSION`` (or the global setting) names, and a
+    shim started this Python with ``PYENV_VERSION`` set to one version; a shim for another
+    installed version then fails, and nox would report it as missing. The versions already
+    named stay first.
+    """
+    if shutil.which("pyenv") is None:
+        return
+    listed = subprocess.run(["pyenv", "versions", "--bare"], capture_output=True, text=True, check=False)
+    wanted = (MAIN_PYTHON, *OTHER_PYTHONS)
+    found = [v for v in listed.stdout.split() if any(v == w or v.startswith(w + ".") for w in wanted)]
+    named = [v for v in os.environ.get("PYENV_VERSION", "").split(":") if v]
+    versions = named + [v for v in found if v not in named]
+    if versions:
+        os.environ["PYENV_VERSION"] = ":".join(versions)
+
+
+_expose_pyenv_interpreters()
 nox.options.default_venv_backend = "venv"
 nox.options.sessions = ["tests", "lint", "typecheck"]
 nox.options.error_on_missing_interpreters = True

@@ -113,3 +113,16 @@ def test_sdists_install_in_a_fresh_venv_with_their_package_data(dist: Path, tmp_
     for name, record in found.items():
         assert record["file"].startswith(str(venv)), f"{name} imported from {record['file']}, not the venv"
         assert record["missing"] == [], name
+
+
+def test_changelog_and_citation_name_the_released_version() -> None:
+    from importlib import metadata
+
+    versions = {metadata.version(package) for package in PACKAGES}
+    assert len(versions) == 1, versions  # released together, one version number
+    (version,) = versions
+    changelog = (ROOT / "CHANGELOG.md").read_text()
+    assert "## [Unreleased]" in changelog and f"## [{version}] - " in changelog
+    citation = (ROOT / "CITATION.cff").read_text()
+    assert f'version: "{version}"' in citation and "cff-version: 1.2.0" in citation
+    assert "Learning to Grasp the Ungraspable with Emergent Extrinsic Dexterity" in citation
