@@ -16,6 +16,7 @@ from occluded_grasp_agents.config import (
     TrainConfig,
     add_config_arguments,
     config_from_args,
+    explicit_fields,
     load_json,
 )
 from occluded_grasp_agents.evaluate import run_episodes, summarize
@@ -23,26 +24,13 @@ from occluded_grasp_agents.goal_sweep import check_goals, plot_sweeps, sweep
 from occluded_grasp_agents.io import read_json, write_json
 from occluded_grasp_agents.plot import plot_runs
 from occluded_grasp_agents.policy import load_policy
+from occluded_grasp_agents.sweep import parse_seeds, run_sweep
 from occluded_grasp_agents.trainer import Trainer, describe
 from occluded_grasp_env import CAMERAS
 
 
 def _environment() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
-
-
-def explicit_fields(argv: list[str]) -> list[str]:
-    """The config fields given on this command line, in any spelling argparse accepts.
-
-    A second parse whose defaults are all one marker object leaves only what the user typed
-    (``--total-steps 5``, ``--total-steps=5``, ``--no-progress``) different from the marker.
-    """
-    unset = object()
-    quiet = argparse.ArgumentParser(add_help=False)
-    add_config_arguments(quiet)
-    quiet.set_defaults(**{f.name: unset for f in dataclasses.fields(TrainConfig)})
-    given, _ = quiet.parse_known_args(argv)
-    return sorted(name for name, value in vars(given).items() if value is not unset)
 
 
 def train_parser() -> argparse.ArgumentParser:
@@ -227,3 +215,47 @@ def plot_main(argv: list[str] | None = None) -> int:
         parser.error(str(err))
     print(f"wrote {args.out}")
     return 0
+
+
+def sweep_main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="occluded-grasp-sweep",
+        description="Run one occluded-grasp-train recipe over several seeds, resumably, and summarise it "
+        "(summary.json with steps to 90 %% per seed and their IQM; curves.png). Everything after -- "
+        "goes to occluded-grasp-train.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--out", type=Path, required=True, help="sweep folder: OUT/seed-<s>/ per run")
+    parser.add_argument("--seeds", default="0-4", help="seeds, e.g. 0-4 or 0,2,7")
+    parser.add_argument("--parallel", type=int, default=1, help="runs at a time (local processes)")
+    parser.add_argument("train_args", nargs=argparse.REMAINDER, help="-- then occluded-grasp-train options")
+    args = parser.parse_args(argv)
+    train_args = args.train_args[1:] if args.train_args[:1] == ["--"] else args.train_args
+    _environment()
+    try:
+        seeds = parse_seeds(args.seeds)
+        summary = run_sweep(args.out, seeds, train_args, parallel=args.parallel)
+    except (ValueError, ImportError) as err:
+        parser.error(str(err))
+    except RuntimeError as err:
+        print(f"occluded-grasp-sweep: {err}", file=sys.stderr)
+        return 1
+    print(
+        f"{summary['reached_90']} of {summary['runs']} runs reached 90 %; IQM of steps to 90 %: "
+        f"{summary['steps_to_90_iqm']:.0f} (95 % CI {summary['steps_to_90_iqm_ci95'][0]:.0f}–"
+        f"{summary['steps_to_90_iqm_ci95'][1]:.0f}); wrote {args.out / 'summary.json'}"
+    )
+    return 0
+
+
+def _dispatch(argv: list[str]) -> int:
+    """``python -m occluded_grasp_agents.cli train|eval|plot|sweep ...`` (how the sweep starts runs)."""
+    commands = {"train": train_main, "eval": eval_main, "plot": plot_main, "sweep": sweep_main}
+    if not argv or argv[0] not in commands:
+        print(f"usage: python -m occluded_grasp_agents.cli {{{','.join(commands)}}} ...", file=sys.stderr)
+        return 2
+    return commands[argv[0]](argv[1:])
+
+
+if __name__ == "__main__":
+    raise SystemExit(_dispatch(sys.argv[1:]))

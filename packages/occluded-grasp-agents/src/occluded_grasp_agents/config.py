@@ -7,6 +7,7 @@ import dataclasses
 import json
 import math
 import typing
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -164,6 +165,26 @@ def add_config_arguments(parser: argparse.ArgumentParser, cls: type[Any] = Train
             parser.add_argument(flag, type=_json_object, default=default, help=helptext)
         else:
             parser.add_argument(flag, type=kind, default=default, help=helptext)
+
+
+def parse_config_arguments(argv: Sequence[str]) -> tuple[dict[str, Any], list[str]]:
+    """The config fields given in ``argv`` (any spelling argparse accepts) with their values,
+    and the arguments that are not config options.
+
+    A parse whose defaults are all one marker object leaves only what the user typed
+    (``--total-steps 5``, ``--total-steps=5``, ``--no-progress``) different from the marker.
+    """
+    unset = object()
+    quiet = argparse.ArgumentParser(add_help=False)
+    add_config_arguments(quiet)
+    quiet.set_defaults(**{f.name: unset for f in fields(TrainConfig)})
+    given, rest = quiet.parse_known_args(list(argv))
+    return {name: value for name, value in vars(given).items() if value is not unset}, rest
+
+
+def explicit_fields(argv: Sequence[str]) -> list[str]:
+    """The names of the config fields given in ``argv``."""
+    return sorted(parse_config_arguments(argv)[0])
 
 
 def config_from_args(args: argparse.Namespace, cls: type[Any] = TrainConfig) -> Any:
