@@ -18,6 +18,7 @@ import gymnasium
 import numpy as np
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
+from occluded_grasp_env import VERSIONS
 from occluded_grasp_env.rotations import planar_pitch
 from occluded_grasp_env.scripted import move_towards
 
@@ -29,16 +30,16 @@ def drive(env: gymnasium.Env[Any, Any], obs: dict[str, np.ndarray], target: list
     return obs, info
 
 
-def scenario(name: str, physics: str) -> str:
+def scenario(name: str, physics: str, version: str = "v0") -> str:
     kwargs: dict[str, Any] = {"physics": physics, "joint_noise": 0.0}
     if name == "rest":
-        env = gymnasium.make("OccludedGrasp-Ground-v0", **kwargs)
+        env = gymnasium.make(f"OccludedGrasp-Ground-{version}", **kwargs)
         obs, info = env.reset(seed=0)
         start = info["object_pose"][:3]
         obs, info = drive(env, obs, [0.494, 0.0, 0.148], 40)
         return f"drift {1000 * np.linalg.norm(info['object_pose'][:3] - start):.2f} mm"
     if name == "slide":
-        env = gymnasium.make("OccludedGrasp-None-v0", wall_gap=0.1, **kwargs)
+        env = gymnasium.make(f"OccludedGrasp-None-{version}", wall_gap=0.1, **kwargs)
         obs, info = env.reset(seed=0)
         x = info["object_pose"][0]
         obs, _ = drive(env, obs, [x - 0.08, 0.0, 0.08], 8)
@@ -47,7 +48,7 @@ def scenario(name: str, physics: str) -> str:
     if name.startswith("tip"):
         _, gap, friction, height = name.split(":")
         env = gymnasium.make(
-            "OccludedGrasp-None-v0",
+            f"OccludedGrasp-None-{version}",
             wall_gap=float(gap),
             randomization={"table_friction": float(friction)},
             **kwargs,
@@ -59,7 +60,7 @@ def scenario(name: str, physics: str) -> str:
         obs, info = drive(env, obs, [x + 0.12, 0.0, float(height)], 12)
         return f"tipped {math.degrees(float(planar_pitch(info['object_pose'][3:]))):.0f}°"
     if name == "lift":
-        env = gymnasium.make("OccludedGrasp-None-v0", wall_gap=0.08, **kwargs)
+        env = gymnasium.make(f"OccludedGrasp-None-{version}", wall_gap=0.08, **kwargs)
         obs, info = env.reset(seed=0)
         box = info["object_pose"][:3]
         obs, _ = drive(env, obs, [box[0], 0.0, 0.17], 6)
@@ -88,6 +89,7 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--preset", action="append", default=[], help="extra preset name to compare")
+    parser.add_argument("--version", default="v0", choices=sorted(VERSIONS), help="env id version")
     args = parser.parse_args()
     presets = ["reference", "fast", *args.preset]
     print(f"{'scenario':22s}" + "".join(f"{p:>26s}" for p in presets))
@@ -95,7 +97,7 @@ def main() -> None:
         cells = []
         for physics in presets:
             start = time.perf_counter()
-            cells.append(f"{scenario(name, physics)} [{time.perf_counter() - start:.1f}s]")
+            cells.append(f"{scenario(name, physics, args.version)} [{time.perf_counter() - start:.1f}s]")
         print(f"{name:22s}" + "".join(f"{c:>26s}" for c in cells))
 
 

@@ -30,7 +30,7 @@ def _copy(checkpoint: Path, tmp_path: Path) -> Path:
 def test_manifest_describes_the_policy(checkpoint: Path) -> None:
     manifest = json.loads((checkpoint / "manifest.json").read_text())
     assert manifest["format"] == "occluded-grasp-policy" and manifest["format_version"] == 1
-    assert manifest["env_id"] == "OccludedGrasp-Ground-v0" and manifest["env_kwargs"] == {}
+    assert manifest["env_id"] == "OccludedGrasp-Ground-v1" and manifest["env_kwargs"] == {}
     assert manifest["observation_layout"] == {
         "policy_input": ["observation", "desired_goal"],
         "observation": 21,

@@ -49,7 +49,7 @@ def test_a_blow_up_is_recorded_and_never_a_success(monkeypatch: pytest.MonkeyPat
         return True if self._steps == 1 else simulate(self, ticks, goal_at)
 
     monkeypatch.setattr(OccludedGraspEnv, "_simulate", blow_up_on_the_second_step)
-    results = run_episodes(lambda obs: np.zeros(6), "OccludedGrasp-None-v0", {}, 2, lift=True)
+    results = run_episodes(lambda obs: np.zeros(6), "OccludedGrasp-None-v1", {}, 2, lift=True)
     assert [r.physics_error for r in results] == [True, True]
     assert not any(r.success or r.lift_success for r in results)
     summary = summarize(results)

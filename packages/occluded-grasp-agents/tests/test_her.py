@@ -14,7 +14,7 @@ from occluded_grasp_agents.trainer import KEEP_KEYS
 from occluded_grasp_env.reward import RewardWeights
 
 
-def _filled_buffer(her_ratio: float, episodes: int = 3, env_id: str = "OccludedGrasp-Ground-v0"):  # type: ignore[no-untyped-def]
+def _filled_buffer(her_ratio: float, episodes: int = 3, env_id: str = "OccludedGrasp-Ground-v1"):  # type: ignore[no-untyped-def]
     torch.manual_seed(0)
     env = make_torchrl_env(env_id, {})
     rb = make_replay_buffer(1000, 256, her_ratio, RewardWeights())
@@ -25,7 +25,7 @@ def _filled_buffer(her_ratio: float, episodes: int = 3, env_id: str = "OccludedG
     return rb
 
 
-@pytest.mark.parametrize("env_id", ["OccludedGrasp-Ground-v0", "OccludedGrasp-Side-v0"])
+@pytest.mark.parametrize("env_id", ["OccludedGrasp-Ground-v1", "OccludedGrasp-Side-v1"])
 def test_relabelled_rewards_equal_the_envs_compute_reward(env_id: str) -> None:
     """Side's wall term and Ground's lack of one both survive the buffer."""
     rb = _filled_buffer(her_ratio=1.0, env_id=env_id)
@@ -37,7 +37,7 @@ def test_relabelled_rewards_equal_the_envs_compute_reward(env_id: str) -> None:
         "wall_x": batch["next", "wall_x"].double().numpy(),
         "wall_penalty": batch["next", "wall_penalty"].numpy(),
     }
-    assert (info["wall_penalty"] == (env_id == "OccludedGrasp-Side-v0")).all()
+    assert (info["wall_penalty"] == (env_id == "OccludedGrasp-Side-v1")).all()
     expected = env.compute_reward(
         batch["next", "achieved_goal"].double().numpy(), batch["desired_goal"].double().numpy(), info
     )
@@ -67,7 +67,7 @@ def test_future_goals_come_from_the_same_episode_at_or_after_the_step() -> None:
 
 def test_sampling_keeps_working_after_the_storage_wraps() -> None:
     torch.manual_seed(0)
-    env = make_torchrl_env("OccludedGrasp-Ground-v0", {})
+    env = make_torchrl_env("OccludedGrasp-Ground-v1", {})
     rb = make_replay_buffer(100, 32, 0.6, RewardWeights())  # 2.5 episodes of capacity
     for i in range(4):
         env.set_seed(i)

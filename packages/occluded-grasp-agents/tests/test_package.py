@@ -23,6 +23,6 @@ def test_importing_the_package_registers_the_env_ids() -> None:
     import subprocess
     import sys
 
-    code = "import occluded_grasp_agents, gymnasium; print(gymnasium.make('OccludedGrasp-Side-v0').spec.id)"
+    code = "import occluded_grasp_agents, gymnasium; print(gymnasium.make('OccludedGrasp-Side-v1').spec.id)"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert result.stdout.strip() == "OccludedGrasp-Side-v0"
+    assert result.stdout.strip() == "OccludedGrasp-Side-v1"

@@ -48,6 +48,7 @@ TRAIN_RUNS: dict[str, dict[str, Any]] = {
     },
 }
 TINY_RUN: dict[str, Any] = {
+    "env_id": "OccludedGrasp-Ground-v0",  # the default when these were recorded
     "total_steps": 160,
     "warmup_steps": 80,
     "hidden_sizes": [16, 16],

@@ -17,7 +17,7 @@ from occluded_grasp_agents.sweep import (
 )
 
 TINY = [
-    "--env-id", "OccludedGrasp-Side-v0", "--warmup-steps", "40", "--hidden-sizes", "16", "16",
+    "--env-id", "OccludedGrasp-Side-v1", "--warmup-steps", "40", "--hidden-sizes", "16", "16",
     "--batch-size", "32", "--buffer-size", "500", "--eval-interval", "40", "--eval-episodes", "1",
     "--no-progress", "--threads", "1",
 ]  # fmt: skip
@@ -67,7 +67,7 @@ def test_a_two_seed_sweep_summarises_and_resumes_without_repeating_runs(
         == 0
     )
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["env_id"] == "OccludedGrasp-Side-v0" and summary["total_steps"] == 80
+    assert summary["env_id"] == "OccludedGrasp-Side-v1" and summary["total_steps"] == 80
     assert "--seed {seed}" in summary["command"] and summary["command"].startswith("occluded-grasp-train ")
     assert [s["seed"] for s in summary["seeds"]] == [0, 1]
     assert all(s["evaluations"] == 2 for s in summary["seeds"])  # at 40 and 80 steps

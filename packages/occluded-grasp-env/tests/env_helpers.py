@@ -10,10 +10,10 @@ import numpy as np
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_env.scripted import move_towards
 
-IDS = ["OccludedGrasp-Ground-v0", "OccludedGrasp-Side-v0", "OccludedGrasp-None-v0", "OccludedGrasp-Mixed-v0"]
+IDS = ["OccludedGrasp-Ground-v1", "OccludedGrasp-Side-v1", "OccludedGrasp-None-v1", "OccludedGrasp-Mixed-v1"]
 
 
-def make(env_id: str = "OccludedGrasp-Ground-v0", **kwargs: Any) -> gymnasium.Env[Any, Any]:
+def make(env_id: str = "OccludedGrasp-Ground-v1", **kwargs: Any) -> gymnasium.Env[Any, Any]:
     return gymnasium.make(env_id, **kwargs)
 
 

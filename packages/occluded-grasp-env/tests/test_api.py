@@ -73,7 +73,7 @@ def test_episode_truncates_after_40_steps_and_never_terminates() -> None:
         assert truncated == (t == 40)
 
 
-@pytest.mark.parametrize("env_id", ["OccludedGrasp-Ground-v0", "OccludedGrasp-Mixed-v0"])
+@pytest.mark.parametrize("env_id", ["OccludedGrasp-Ground-v1", "OccludedGrasp-Mixed-v1"])
 def test_same_seed_same_rollout(env_id: str) -> None:
     def rollout(seed: int) -> list[np.ndarray]:
         env = make(env_id, randomization={"object_y": (-0.02, 0.02), "table_friction": (0.2, 0.4)})
@@ -141,7 +141,7 @@ def test_rendering_does_not_change_the_simulation() -> None:
     """A rendered episode is the unrendered one: render() draws a copy of the state."""
 
     def rollout(**kwargs: object) -> tuple[list[float], np.ndarray]:
-        env = make("OccludedGrasp-Side-v0", **kwargs)
+        env = make("OccludedGrasp-Side-v1", **kwargs)
         env.reset(seed=3)
         rewards = []
         for _ in range(15):
@@ -167,7 +167,7 @@ def test_render_without_mode_explains() -> None:
 
 
 def test_async_vector_env_steps() -> None:
-    envs = gymnasium.make_vec("OccludedGrasp-Side-v0", num_envs=2, vectorization_mode="async")
+    envs = gymnasium.make_vec("OccludedGrasp-Side-v1", num_envs=2, vectorization_mode="async")
     try:
         obs, infos = envs.reset(seed=[0, 1])
         assert obs["observation"].shape == (2, 21)
@@ -181,7 +181,7 @@ def test_async_vector_env_steps() -> None:
 def test_ids_resolve_without_explicit_import() -> None:
     code = (
         "import gymnasium, sys\n"
-        "env = gymnasium.make('occluded_grasp_env:OccludedGrasp-Side-v0')\n"
+        "env = gymnasium.make('occluded_grasp_env:OccludedGrasp-Side-v1')\n"
         "obs, _ = env.reset(seed=0)\n"
         "print(type(env.unwrapped).__name__, obs['observation'].shape)\n"
     )

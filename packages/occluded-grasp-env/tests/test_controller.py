@@ -172,3 +172,51 @@ def test_torques_respect_actuator_limits() -> None:
     env.step(np.ones(6))
     tau = u.controller.torques()
     assert np.all(np.abs(tau[:5]) <= 80.0) and np.all(np.abs(tau[5:]) <= 12.0)
+
+
+@pytest.mark.parametrize(("version", "kinematics"), [("v1", "current"), ("v0", "previous_step")])
+def test_each_version_registers_its_torque_law_timing(version: str, kinematics: str) -> None:
+    assert make(f"OccludedGrasp-Ground-{version}").unwrapped.osc_kinematics == kinematics
+
+
+def _grip_site_lag(version: str, monkeypatch: pytest.MonkeyPatch) -> tuple[float, float]:
+    """The largest distance, over one moving step, between the grip site the torque law read and
+    the one the state it acted on has; and the same for the observation after the step."""
+    import mujoco
+
+    env = make(f"OccludedGrasp-Ground-{version}", joint_noise=0.0)
+    obs, _ = env.reset(seed=0)
+    u = env.unwrapped
+    fresh = mujoco.MjData(u.model)
+    lags: list[float] = []
+    torques = u.controller.torques
+
+    def checked_torques() -> np.ndarray:
+        mujoco.mj_copyData(fresh, u.model, u.data)
+        mujoco.mj_forward(u.model, fresh)
+        lags.append(
+            float(np.linalg.norm(u.data.site_xpos[u.ids.grip_site] - fresh.site_xpos[u.ids.grip_site]))
+        )
+        return torques()
+
+    monkeypatch.setattr(u.controller, "torques", checked_torques)
+    obs, *_ = env.step(np.array([1.0, 0.0, -1.0, 0.0, 0.0, 0.0]))  # a fast move: the lag shows
+    mujoco.mj_copyData(fresh, u.model, u.data)
+    mujoco.mj_forward(u.model, fresh)
+    seen = float(np.linalg.norm(obs["observation"][:3] - fresh.xpos[u.ids.hand_body]))
+    return max(lags), seen
+
+
+def test_v1_reads_the_kinematics_of_the_state_it_acts_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    torque_lag, observation_lag = _grip_site_lag("v1", monkeypatch)
+    assert torque_lag < 1e-12 and observation_lag < 1e-12
+
+
+def test_v0_keeps_the_one_step_lag_its_policies_were_trained_with(monkeypatch: pytest.MonkeyPatch) -> None:
+    torque_lag, observation_lag = _grip_site_lag("v0", monkeypatch)
+    assert torque_lag > 1e-5 and observation_lag > 1e-5  # millimetres at this speed, 5 ms behind
+
+
+def test_osc_kinematics_is_checked() -> None:
+    with pytest.raises(ValueError, match=r"osc_kinematics='late'; allowed: \['current', 'previous_step'\]"):
+        make(osc_kinematics="late")

@@ -16,7 +16,7 @@ def _reach_top_grasp(env) -> None:  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize("physics", ["fast", "reference"])
 def test_top_grasp_lifts_a_free_box(physics: str) -> None:
-    env = make("OccludedGrasp-None-v0", physics=physics, joint_noise=0.0)
+    env = make("OccludedGrasp-None-v1", physics=physics, joint_noise=0.0)
     _reach_top_grasp(env)
     u = env.unwrapped
     z0 = u.data.xpos[u.ids.object_body, 2]
@@ -28,7 +28,7 @@ def test_top_grasp_lifts_a_free_box(physics: str) -> None:
 
 
 def test_lift_fails_without_the_box_between_the_fingers() -> None:
-    env = make("OccludedGrasp-None-v0", joint_noise=0.0)
+    env = make("OccludedGrasp-None-v1", joint_noise=0.0)
     env.reset(seed=0)
     assert not env.unwrapped.grasp_and_lift()
     u = env.unwrapped
@@ -36,7 +36,7 @@ def test_lift_fails_without_the_box_between_the_fingers() -> None:
 
 
 def test_lift_at_end_reports_lift_success_on_the_last_step() -> None:
-    env = make("OccludedGrasp-None-v0", joint_noise=0.0, lift_at_end=True, horizon=12)
+    env = make("OccludedGrasp-None-v1", joint_noise=0.0, lift_at_end=True, horizon=12)
     _, info = env.reset(seed=0)
     box = info["object_pose"][:3]
     info = move_grip_site(env, [box[0], 0.0, 0.17], 6)
@@ -46,7 +46,7 @@ def test_lift_at_end_reports_lift_success_on_the_last_step() -> None:
 
 
 def test_a_short_horizon_lifts_once_and_reports_it_from_then_on(monkeypatch: pytest.MonkeyPatch) -> None:
-    env = make("OccludedGrasp-None-v0", joint_noise=0.0, lift_at_end=True, horizon=12)
+    env = make("OccludedGrasp-None-v1", joint_noise=0.0, lift_at_end=True, horizon=12)
     _, info = env.reset(seed=0)
     u = env.unwrapped
     lifts = []

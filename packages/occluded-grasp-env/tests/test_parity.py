@@ -38,12 +38,12 @@ def test_initial_ground_reward_and_penalty() -> None:
 
 
 def test_initial_side_penalty() -> None:
-    _, info = make("OccludedGrasp-Side-v0", joint_noise=0.0).reset(seed=0)
+    _, info = make("OccludedGrasp-Side-v1", joint_noise=0.0).reset(seed=0)
     assert info["occlusion_penalty"] == pytest.approx(-2.667, abs=0.05)
 
 
 def test_unoccluded_goal_has_no_penalty() -> None:
-    _, info = make("OccludedGrasp-None-v0", joint_noise=0.0).reset(seed=0)
+    _, info = make("OccludedGrasp-None-v1", joint_noise=0.0).reset(seed=0)
     assert info["occlusion_penalty"] == 0.0
     gap = info["wall_x"] - (info["object_pose"][0] + 0.5 * info["object_size"][0])
     assert 0.05 <= gap <= 0.10

@@ -13,7 +13,7 @@ from occluded_grasp_env.rotations import planar_pitch
 
 @pytest.mark.parametrize("physics", ["fast", "reference"])
 def test_pushed_box_slides_to_the_wall(physics: str) -> None:
-    env = make("OccludedGrasp-None-v0", physics=physics, wall_gap=0.1, joint_noise=0.0)
+    env = make("OccludedGrasp-None-v1", physics=physics, wall_gap=0.1, joint_noise=0.0)
     _, info = env.reset(seed=0)
     x = info["object_pose"][0]
     move_grip_site(env, [x - 0.08, 0.0, 0.08], 8)
@@ -25,7 +25,7 @@ def test_pushed_box_slides_to_the_wall(physics: str) -> None:
 @pytest.mark.parametrize("physics", ["fast", "reference"])
 def test_box_pushed_high_tips_over_against_the_wall(physics: str) -> None:
     env = make(
-        "OccludedGrasp-None-v0",
+        "OccludedGrasp-None-v1",
         physics=physics,
         wall_gap=0.05,
         joint_noise=0.0,

@@ -77,7 +77,7 @@ def test_observation_noise_perturbs_only_the_observation() -> None:
 
 
 def test_mixed_draws_every_type_and_options_pick_one() -> None:
-    env = make("OccludedGrasp-Mixed-v0").unwrapped
+    env = make("OccludedGrasp-Mixed-v1").unwrapped
     types = {int(env.reset(seed=s)[1]["occlusion_type"]) for s in range(12)}
     assert types == {0, 1, 2}
     _, info = env.reset(seed=0, options={"occlusion_type": "side"})
@@ -87,24 +87,24 @@ def test_mixed_draws_every_type_and_options_pick_one() -> None:
 
 def test_wall_penalty_follows_the_episodes_occlusion_type_unless_set() -> None:
     """Ground charges only the floor (the paper's code), Side and None the wall too (DeepRob's)."""
-    env = make("OccludedGrasp-Mixed-v0").unwrapped
+    env = make("OccludedGrasp-Mixed-v1").unwrapped
     for kind, counts in (("ground", False), ("side", True), ("none", True), ("ground", False)):
         _, info = env.reset(seed=0, options={"occlusion_type": kind})
         assert info["wall_penalty"] == counts, kind
         _, _, _, _, info = env.step(np.zeros(6))
         assert info["wall_penalty"] == counts, kind
-    forced = make("OccludedGrasp-Ground-v0", wall_penalty=True).unwrapped
+    forced = make("OccludedGrasp-Ground-v1", wall_penalty=True).unwrapped
     assert forced.reset(seed=0)[1]["wall_penalty"]
-    assert not make("OccludedGrasp-Side-v0", wall_penalty=False).unwrapped.reset(seed=0)[1]["wall_penalty"]
+    assert not make("OccludedGrasp-Side-v1", wall_penalty=False).unwrapped.reset(seed=0)[1]["wall_penalty"]
 
 
 @pytest.mark.parametrize(
     ("env_id", "goal_range", "bounds"),
     [
-        ("OccludedGrasp-Ground-v0", "all", (0.0, 4.0)),
-        ("OccludedGrasp-Ground-v0", "back", (3.0, 4.0)),
-        ("OccludedGrasp-Side-v0", "all", (0.25, 2.75)),
-        ("OccludedGrasp-Side-v0", (1.2, 1.8), (1.2, 1.8)),
+        ("OccludedGrasp-Ground-v1", "all", (0.0, 4.0)),
+        ("OccludedGrasp-Ground-v1", "back", (3.0, 4.0)),
+        ("OccludedGrasp-Side-v1", "all", (0.25, 2.75)),
+        ("OccludedGrasp-Side-v1", (1.2, 1.8), (1.2, 1.8)),
     ],
 )
 def test_goal_ranges(env_id: str, goal_range: object, bounds: tuple[float, float]) -> None:

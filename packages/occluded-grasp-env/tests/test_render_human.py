@@ -12,7 +12,7 @@ import pytest
 
 SCRIPT = """
 import gymnasium, numpy as np, occluded_grasp_env
-env = gymnasium.make("OccludedGrasp-Side-v0", render_mode="human", width=320, height=240)
+env = gymnasium.make("OccludedGrasp-Side-v1", render_mode="human", width=320, height=240)
 env.reset(seed=0)
 for _ in range(2):
     env.step(np.zeros(6))

@@ -82,7 +82,7 @@ def test_torch_twin_matches_numpy() -> None:
 
 
 def test_step_reward_is_compute_reward_of_the_step() -> None:
-    env = make("OccludedGrasp-Side-v0")
+    env = make("OccludedGrasp-Side-v1")
     env.reset(seed=3)
     for _ in range(3):
         obs, reward, _, _, info = env.step(env.action_space.sample())

@@ -10,7 +10,7 @@ from env_helpers import make
 def test_stable_baselines3_sac_with_her_runs() -> None:
     from stable_baselines3 import SAC, HerReplayBuffer
 
-    env = make("OccludedGrasp-Ground-v0")
+    env = make("OccludedGrasp-Ground-v1")
     model = SAC(
         "MultiInputPolicy",
         env,
@@ -58,7 +58,7 @@ def test_torchrl_gym_env_passes_check_env_specs() -> None:
     from torchrl.envs import GymEnv
     from torchrl.envs.utils import check_env_specs
 
-    env = GymEnv("OccludedGrasp-Side-v0")
+    env = GymEnv("OccludedGrasp-Side-v1")
     check_env_specs(env, seed=0)
     env.auto_register_info_dict()  # the info entries the HER reward needs become specced keys
     check_env_specs(env, seed=0)

@@ -71,18 +71,18 @@ def test_step_before_reset_explains() -> None:
 @pytest.mark.filterwarnings("ignore:.*not in the possible render_modes:UserWarning")
 def test_invalid_kwargs_fail_at_make_with_allowed_values(kwargs: dict[str, Any], match: str) -> None:
     with pytest.raises(ValueError, match=match):
-        gymnasium.make("OccludedGrasp-Ground-v0", **kwargs)
+        gymnasium.make("OccludedGrasp-Ground-v1", **kwargs)
 
 
 def test_unknown_kwarg_lists_the_allowed_ones() -> None:
     with pytest.raises(TypeError, match=r"unexpected keyword argument 'colour'; allowed: \['occlusion'"):
-        gymnasium.make("OccludedGrasp-Ground-v0", colour="red")
+        gymnasium.make("OccludedGrasp-Ground-v1", colour="red")
 
 
 def test_mixed_rejects_per_type_geometry() -> None:
     with pytest.raises(ValueError, match="fixed per occlusion type"):
-        gymnasium.make("OccludedGrasp-Mixed-v0", object_size=(0.1, 0.1, 0.1))
-    env = make("OccludedGrasp-Mixed-v0")
+        gymnasium.make("OccludedGrasp-Mixed-v1", object_size=(0.1, 0.1, 0.1))
+    env = make("OccludedGrasp-Mixed-v1")
     with pytest.raises(ValueError, match="allowed here"):
         env.reset(seed=0, options={"occlusion_type": "wall"})
 
@@ -114,7 +114,7 @@ def _succeed(env: Any) -> tuple[dict[str, Any], dict[str, Any]]:
 
 def test_a_blow_up_after_a_success_is_no_success() -> None:
     """The step that blows up reports neither the previous step's success nor a lift."""
-    env = make("OccludedGrasp-None-v0", joint_noise=0.0, lift_at_end=True)
+    env = make("OccludedGrasp-None-v1", joint_noise=0.0, lift_at_end=True)
     obs, info = _succeed(env)
     env.unwrapped.data.qvel[0] = np.nan
     next_obs, _, terminated, truncated, info = env.step(np.zeros(6))
@@ -128,7 +128,7 @@ def test_a_blow_up_after_a_success_is_no_success() -> None:
 def test_a_blow_up_during_the_lift_is_a_physics_error_without_success(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    env = make("OccludedGrasp-None-v0", joint_noise=0.0, lift_at_end=True, horizon=2)
+    env = make("OccludedGrasp-None-v1", joint_noise=0.0, lift_at_end=True, horizon=2)
     obs, info = env.reset(seed=0)
     obs, _, _, truncated, info = env.step(reach_goal_action(obs, info))
     assert not truncated and not info["physics_error"]
@@ -146,7 +146,7 @@ def test_a_blow_up_during_the_lift_is_a_physics_error_without_success(
 
 def test_observations_stay_inside_the_space_after_rounding() -> None:
     """A case the fuzzer found: a quaternion product rounded to 1 + 1e-16 left the Box."""
-    env = make("OccludedGrasp-Side-v0", wall_gap=0.0, randomization={"table_friction": 0.4375})
+    env = make("OccludedGrasp-Side-v1", wall_gap=0.0, randomization={"table_friction": 0.4375})
     env.reset(seed=0)
     for _ in range(3):
         obs, *_ = env.step(np.array([0, 0, 0, 0, 0, 1.0]))
@@ -168,7 +168,7 @@ def test_fuzzed_actions_and_kwargs_keep_the_contract(
     actions: list[list[float]], physics: str, osc_law: str, gap: float, friction: float
 ) -> None:
     env = make(
-        "OccludedGrasp-Side-v0",
+        "OccludedGrasp-Side-v1",
         physics=physics,
         osc_law=osc_law,
         wall_gap=gap,

@@ -12,6 +12,7 @@ import pytest
 from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.evaluate import EVAL_SEED_BASE
 from occluded_grasp_agents.fqe import FQEConfig
+from occluded_grasp_env import version_of
 from policy_selector import from_pretrained
 from policy_selector.calibration import (
     CALIBRATION_FILE,
@@ -22,7 +23,7 @@ from policy_selector.calibration import (
     shipped_calibration,
 )
 from policy_selector.cli import main
-from policy_selector.scenarios import SCENARIOS, expected_policy
+from policy_selector.scenarios import expected_policy, scenario_env_id
 
 TINY = FQEConfig(updates=3, batch_size=8)
 
@@ -36,8 +37,12 @@ def calibration(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return folder
 
 
+#: The env version the pretrained policies were trained on.
+PRETRAINED_VERSION = version_of(load_policy("ground").env_id)
+
+
 def _first_observation(scenario: str, seed: int) -> dict:  # type: ignore[type-arg]
-    env = gymnasium.make(SCENARIOS[scenario])
+    env = gymnasium.make(scenario_env_id(scenario, PRETRAINED_VERSION))
     obs, _ = env.reset(seed=seed)
     env.close()
     return obs  # type: ignore[no-any-return]
@@ -105,7 +110,7 @@ def test_highest_calibrated_q_picks_the_right_policy(scenario: str) -> None:
     """At the first step of evaluation episodes (seeds the calibration never saw)."""
     policy = from_pretrained("qvalue")
     for seed in range(EVAL_SEED_BASE, EVAL_SEED_BASE + 3):
-        env = gymnasium.make(SCENARIOS[scenario])
+        env = gymnasium.make(scenario_env_id(scenario, PRETRAINED_VERSION))
         obs, info = env.reset(seed=seed)
         env.close()
         policy.reset(info)

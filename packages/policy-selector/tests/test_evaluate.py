@@ -135,8 +135,8 @@ def _write_checkpoint(folder: Path, env_id: str, seed: int) -> None:
 
 
 def test_command_line_writes_table_json_and_video(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    _write_checkpoint(tmp_path / "g", "OccludedGrasp-Ground-v0", 0)
-    _write_checkpoint(tmp_path / "s", "OccludedGrasp-Side-v0", 1)
+    _write_checkpoint(tmp_path / "g", "OccludedGrasp-Ground-v1", 0)
+    _write_checkpoint(tmp_path / "s", "OccludedGrasp-Side-v1", 1)
     argv = ["evaluate", "--ground", str(tmp_path / "g"), "--side", str(tmp_path / "s")]
     argv += ["--scenario", "ground", "none", "--episodes", "2", "--selector", "oracle"]
     argv += ["--json", str(tmp_path / "out.json"), "--video", str(tmp_path / "videos")]

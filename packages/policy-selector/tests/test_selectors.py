@@ -136,7 +136,7 @@ class ReachPolicy:
 
 
 def test_a_real_rollout_through_the_selector() -> None:
-    env = gymnasium.make("OccludedGrasp-Mixed-v0", lift_at_end=True, horizon=40)
+    env = gymnasium.make("OccludedGrasp-Mixed-v1", lift_at_end=True, horizon=40)
     policy = SelectorPolicy({"ground": ReachPolicy(), "side": ReachPolicy()}, make_selector("size"))
     obs, info = env.reset(seed=0, options={"occlusion_type": "none"})
     policy.reset(info)

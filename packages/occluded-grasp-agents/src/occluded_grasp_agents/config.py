@@ -30,7 +30,7 @@ def _f(default: Any, help: str, **kwargs: Any) -> Any:
 class TrainConfig:
     """Everything a training run needs; saved as ``config.json`` in the run folder."""
 
-    env_id: str = _f("OccludedGrasp-Ground-v0", "Gymnasium id of the task")
+    env_id: str = _f("OccludedGrasp-Ground-v1", "Gymnasium id of the task")
     env_kwargs: dict[str, Any] = _f({}, 'JSON object of env arguments, e.g. \'{"controller": "xz"}\'')
     total_steps: int = _f(60_000, "env steps to train for (all envs together)")
     updates_per_step: float = _f(1.0, "gradient updates per env step (the UTD ratio)")

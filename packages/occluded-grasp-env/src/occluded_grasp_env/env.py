@@ -55,6 +55,11 @@ MAX_EPISODE_STEPS: Final = 40
 #: Camera names defined in the scene.
 CAMERAS: Final = ("frontview", "sideview", "agentview", "birdview")
 RENDER_MODES: Final = ("human", "rgb_array", "depth_array")
+#: Which kinematics the torque law reads: ``"current"`` (each torque update computes them from the
+#: state it acts on: ``mj_step1``, torques, ``mj_step2``) or ``"previous_step"`` (those MuJoCo
+#: computed at the start of the last physics step, one step behind: the ``-v0`` ids).
+OscKinematics = Literal["current", "previous_step"]
+OSC_KINEMATICS: Final[tuple[OscKinematics, ...]] = get_args(OscKinematics)
 #: ``occlusion``: one type, or ``"mixed"`` to draw one of them per episode.
 OcclusionSetting = Literal["ground", "side", "none", "mixed"]
 OCCLUSION_SETTINGS: Final[tuple[OcclusionSetting, ...]] = get_args(OcclusionSetting)
@@ -138,6 +143,9 @@ class OccludedGraspEnv(GoalEnv):
       joint limit is infeasible (0.1, the original's). ``joint_limit_mode``: ``"reject"`` (default,
       the original's) keeps the previous goal; ``"clamp"`` keeps the part of the command the
       limits allow, so the arm is never frozen by one infeasible component.
+      ``osc_kinematics``: ``"current"`` (default, the ``-v1`` ids) computes each torque update
+      from the kinematics of the state it acts on; ``"previous_step"`` (the ``-v0`` ids) from
+      those of one physics step before, as every policy up to 0.1.0 was trained.
     * ``physics``: ``"fast"`` (default) or ``"reference"`` (the original's settings).
       ``control_freq``: torque update rate in Hz (≥ 100; default from the preset).
     * ``goal_range``: ``"fixed"`` (default), ``"all"``, a face name or a ``(min, max)`` pair.
@@ -155,6 +163,8 @@ class OccludedGraspEnv(GoalEnv):
 
     ## Version History
 
+    * v1: the torque law and the observation read the current kinematics (``osc_kinematics=
+      "current"``); in v0 they lagged one physics step (5 ms with ``"fast"``) behind the state.
     * v0: first release. Info keys ``pos_diff``/``rot_diff`` were renamed ``pos_diff_cm`` and
       ``rot_diff_deg`` (units in the name); a physics blow-up reports no success.
     """
@@ -179,6 +189,7 @@ class OccludedGraspEnv(GoalEnv):
         damping_ratio: float = _GAINS.damping_ratio,
         joint_limit_margin: float = JOINT_LIMIT_MARGIN,
         joint_limit_mode: JointLimitMode = "reject",
+        osc_kinematics: OscKinematics = "current",
         alpha1: float = _WEIGHTS.alpha1,
         alpha2: float = _WEIGHTS.alpha2,
         beta: float = _WEIGHTS.beta,
@@ -203,6 +214,8 @@ class OccludedGraspEnv(GoalEnv):
                 raise ValueError(f"{name}={size!r} must be an int in [16, 1280]")
         if not (math.isfinite(joint_noise) and joint_noise >= 0.0):
             raise ValueError(f"joint_noise={joint_noise!r} must be a finite number >= 0")
+        if osc_kinematics not in OSC_KINEMATICS:
+            raise ValueError(f"osc_kinematics={osc_kinematics!r}; allowed: {list(OSC_KINEMATICS)}")
         if not (isinstance(horizon, int) and horizon >= 1):
             raise ValueError(f"horizon={horizon!r} must be a positive int")
         if wall_penalty is not None and not isinstance(wall_penalty, (bool, np.bool_)):
@@ -220,6 +233,7 @@ class OccludedGraspEnv(GoalEnv):
         self._control_substeps = self._control_period(self.control_freq)
         self.joint_noise = float(joint_noise)
         self.horizon = horizon
+        self.osc_kinematics = osc_kinematics
         self.lift_at_end = bool(lift_at_end)
         self.weights = RewardWeights(alpha1=alpha1, alpha2=alpha2, beta=beta)
         self.wall_penalty = None if wall_penalty is None else bool(wall_penalty)
@@ -429,11 +443,22 @@ class OccludedGraspEnv(GoalEnv):
         """Run ``ticks`` control periods; returns True if the physics blew up."""
         model, data, ids = self.model, self.data, self.ids
         before = [data.warning[w].number for w in _WARNINGS]
+        current = self.osc_kinematics == "current"
         for tick in range(ticks):
             if goal_at is not None:
                 self.controller.goal_pos = goal_at(tick)
-            data.ctrl[ids.arm_ctrl] = self.controller.torques()
-            mujoco.mj_step(model, data, nstep=self._control_substeps)
+            if current:
+                mujoco.mj_step1(model, data)  # kinematics, Jacobian and bias forces of this state
+                data.ctrl[ids.arm_ctrl] = self.controller.torques()
+                mujoco.mj_step2(model, data)
+                if self._control_substeps > 1:
+                    mujoco.mj_step(model, data, nstep=self._control_substeps - 1)
+            else:
+                data.ctrl[ids.arm_ctrl] = self.controller.torques()
+                mujoco.mj_step(model, data, nstep=self._control_substeps)
+        if current:
+            # What the observation, the reward and the next action's goal read: this state's.
+            mujoco.mj_step1(model, data)
         after = [data.warning[w].number for w in _WARNINGS]
         blown = after != before or not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel)))
         if blown:

@@ -31,7 +31,8 @@ from occluded_grasp_agents.io import (
     write_folder_atomically,
     write_json,
 )
-from policy_selector.scenarios import SCENARIOS, SINGLE_TYPE_SCENARIOS
+from occluded_grasp_env import version_of
+from policy_selector.scenarios import SINGLE_TYPE_SCENARIOS, scenario_env_id
 
 #: Calibration rollouts use reset seeds from here on, apart from training and evaluation seeds.
 CALIBRATION_SEED_BASE: Final = 3_000_000
@@ -81,7 +82,9 @@ def calibrate(
     records: dict[str, dict[str, Any]] = {}
     for name, policy in policies.items():
         rollouts = {
-            scenario: collect_rollouts(policy, SCENARIOS[scenario], episodes, seed_base=seed_base)
+            scenario: collect_rollouts(
+                policy, scenario_env_id(scenario, version_of(policy.env_id)), episodes, seed_base=seed_base
+            )
             for scenario in scenarios
         }
         before = {s: first_step_q(policy, d) for s, d in rollouts.items()}

@@ -20,7 +20,7 @@ from occluded_grasp_agents.evaluate import EVAL_SEED_BASE, Rate
 from occluded_grasp_agents.media import write_video
 from occluded_grasp_agents.rollout import run_episode
 from occluded_grasp_env import OCCLUSION_TYPES
-from policy_selector.scenarios import SCENARIOS, check_scenario, expected_policy
+from policy_selector.scenarios import SCENARIOS, expected_policy, scenario_env_id, shared_version
 from policy_selector.selector_policy import SelectorPolicy
 
 __all__ = ["SCENARIOS", "ScenarioSummary", "SelectorEpisode", "run_scenario", "summarize_scenario"]
@@ -98,7 +98,7 @@ def run_scenario(
     With ``video``, the first ``video_episodes`` episodes (all by default) are rendered, captioned
     with the chosen policy, and written there; ``frames``, if given, receives the same frames.
     """
-    env_id = check_scenario(scenario)
+    env_id = scenario_env_id(scenario, shared_version(policy.policies.values()))
     if episodes < 1:
         raise ValueError(f"episodes={episodes} must be >= 1")
     kwargs = {**shared_env_kwargs(policy), **(env_kwargs or {})}

@@ -1,18 +1,22 @@
-"""The scenarios a selector is evaluated on: one per registered env id, and who should serve each.
+"""The scenarios a selector is evaluated on: one per task, and who should serve each.
 
-``mixed`` draws the occlusion type per episode. Both tables derive from the env package's
-registered ids and the selectors' pairing, so a new task id shows up here without an edit.
+``mixed`` draws the occlusion type per episode. A scenario runs on the env version its policies
+were trained on (every candidate must name the same one), so a selector over ``-v0`` policies
+is evaluated on ``-v0`` dynamics. The tables derive from the env package's registered tasks and
+the selectors' pairing, so a new task shows up here without an edit.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Final
 
-from occluded_grasp_env import ENV_IDS, OCCLUSION_TYPES
+from occluded_grasp_env import LATEST_VERSION, OCCLUSION_TYPES, env_id, version_of
+from occluded_grasp_env.registration import TASKS
 from policy_selector.selectors import POLICY_FOR_OCCLUSION
 
-#: Scenario name (the env's occlusion setting) → registered env id.
-SCENARIOS: Final[dict[str, str]] = {occlusion: env_id for env_id, occlusion in ENV_IDS.items()}
+#: Scenario names: the env's ``occlusion`` settings.
+SCENARIOS: Final[tuple[str, ...]] = tuple(TASKS.values())
 #: The scenarios with a single occlusion type (every one but ``mixed``).
 SINGLE_TYPE_SCENARIOS: Final[tuple[str, ...]] = tuple(s for s in SCENARIOS if s in OCCLUSION_TYPES)
 
@@ -25,8 +29,22 @@ def expected_policy(occlusion: str) -> str:
         raise ValueError(f"occlusion={occlusion!r}; allowed: {list(POLICY_FOR_OCCLUSION)}") from None
 
 
-def check_scenario(scenario: str) -> str:
-    """``scenario``'s env id, or a ValueError naming the allowed scenarios."""
+def scenario_env_id(scenario: str, version: str = LATEST_VERSION) -> str:
+    """The registered env id of ``scenario`` in ``version``; a ValueError names the allowed ones."""
     if scenario not in SCENARIOS:
         raise ValueError(f"scenario={scenario!r}; allowed: {list(SCENARIOS)}")
-    return SCENARIOS[scenario]
+    return env_id(scenario, version)
+
+
+def shared_version(policies: Iterable[object]) -> str:
+    """The env version the candidates were trained on (from their ``env_id``); they must agree.
+
+    Policies that name no env id (hand-written ones) accept any version; with none named, the
+    latest.
+    """
+    versions = {version_of(getattr(p, "env_id")) for p in policies if getattr(p, "env_id", None)}  # noqa: B009
+    if len(versions) > 1:
+        raise ValueError(
+            f"the policies were trained on different env versions {sorted(versions)}; one env runs them all"
+        )
+    return versions.pop() if versions else LATEST_VERSION
