@@ -60,7 +60,7 @@ class Trial:
 
 
 class ADR:
-    """The curriculum state; pure bookkeeping (the trainer applies :meth:`ranges`)."""
+    """The curriculum state; pure bookkeeping (the trainer applies ``ranges``)."""
 
     def __init__(self, config: dict[str, Any], randomization: Randomization, seed: int = 0) -> None:
         self.config = _validated(config)

@@ -6,7 +6,7 @@ swaps into the modules, the value estimator's bookkeeping) adds about 3.5 ms on 
 (``benchmarks/bench_update.py``). In a whole five-update Ground run that was 10 % of the update
 time, 16 % at equal machine speed (docs/results.md).
 
-:class:`DirectSACLoss` does the arithmetic of ``ClampedTargetSACLoss`` with
+``DirectSACLoss`` does the arithmetic of ``ClampedTargetSACLoss`` with
 ``deactivate_vmap=True`` in the same order, on the same parameters (the loss module's own
 stacked critic parameters, its actor, its temperature), drawing the same random numbers through
 TorchRL's own ``TanhNormal``. Its results, gradients and therefore whole training runs are

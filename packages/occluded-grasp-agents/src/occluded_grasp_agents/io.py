@@ -45,13 +45,13 @@ def atomic_path(path: Path) -> Iterator[Path]:
 
 
 def write_text(path: Path, text: str) -> None:
-    """Write ``text`` atomically (see :func:`atomic_path`)."""
+    """Write ``text`` atomically (see ``atomic_path``)."""
     with atomic_path(path) as tmp:
         tmp.write_text(text)
 
 
 def write_json(path: Path, value: Any) -> None:
-    """Write JSON atomically (see :func:`atomic_path`), indented with sorted keys."""
+    """Write JSON atomically (see ``atomic_path``), indented with sorted keys."""
     write_text(path, json.dumps(value, indent=2, sort_keys=True) + "\n")
 
 
@@ -67,7 +67,7 @@ def read_json(path: Path) -> Any:
 def save_tensors(path: Path, tensors: Mapping[str, torch.Tensor]) -> None:
     """safetensors file of contiguous, unshared copies (safetensors refuses shared storage).
 
-    safetensors writes through a private (0600) temporary file; like :func:`write_json`, the
+    safetensors writes through a private (0600) temporary file; like ``write_json``, the
     result gets the usual umask-based mode, so shipped weights are readable like any file.
     """
     save_file({k: v.detach().clone().contiguous() for k, v in tensors.items()}, str(path))
@@ -135,7 +135,7 @@ def flatten_state(state: Mapping[str, Any], prefix: str = "") -> tuple[dict[str,
 
 
 def unflatten_state(skeleton: Any, tensors: Mapping[str, torch.Tensor]) -> Any:
-    """Inverse of :func:`flatten_state`."""
+    """Inverse of ``flatten_state``."""
     if isinstance(skeleton, dict):
         if "__tensor__" in skeleton:
             return tensors[skeleton["__tensor__"]]

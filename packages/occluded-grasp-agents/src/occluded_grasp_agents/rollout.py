@@ -1,7 +1,7 @@
 """One episode of a policy in a Gymnasium env: the loop every evaluation and rollout shares.
 
-Evaluation (:mod:`occluded_grasp_agents.evaluate`), the fitted-Q rollouts
-(:mod:`occluded_grasp_agents.fqe`) and the selector's scenarios all run the same loop; they
+Evaluation (``occluded_grasp_agents.evaluate``), the fitted-Q rollouts
+(``occluded_grasp_agents.fqe``) and the selector's scenarios all run the same loop; they
 differ only in what they record, which they do through the ``on_step`` callback.
 """
 

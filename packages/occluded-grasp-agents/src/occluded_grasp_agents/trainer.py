@@ -87,7 +87,7 @@ KEEP_KEYS = (
 
 
 class Trainer:
-    """Builds everything from a :class:`TrainConfig` and runs (or resumes) the loop."""
+    """Builds everything from a ``TrainConfig`` and runs (or resumes) the loop."""
 
     def __init__(self, config: TrainConfig, out: Path) -> None:
         config.validate()

@@ -97,7 +97,7 @@ class OperationalSpaceController:
     """Maps actions to grip-site pose goals and goals to arm torques.
 
     It validates its own settings (the env passes them through unchecked) and works on the
-    scene it is bound to: :meth:`bind` it to a compiled model, its data and ids first.
+    scene it is bound to: ``bind`` it to a compiled model, its data and ids first.
     """
 
     @property

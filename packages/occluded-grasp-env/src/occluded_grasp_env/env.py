@@ -123,7 +123,7 @@ class OccludedGraspEnv(GoalEnv):
 
     Arm joints ``INITIAL_JOINTS`` plus Gaussian noise (``joint_noise``, 0.02 rad), fingers open,
     the box resting on the bin floor at ``wall_gap`` from the far wall. Everything listed in
-    :class:`~occluded_grasp_env.randomization.Randomization` is drawn per episode.
+    ``Randomization`` is drawn per episode.
 
     ## Episode End
 
@@ -158,7 +158,7 @@ class OccludedGraspEnv(GoalEnv):
       up against the wall is grasped with one finger over the wall), on for ``"side"`` and
       ``"none"`` (the DeepRob code, where the wall is the occlusion). ``info["wall_penalty"]``
       carries it per transition. ``horizon``: the step at which ``lift_at_end=True`` runs
-      :meth:`grasp_and_lift` (once) and reports ``info["lift_success"]`` from then on.
+      ``grasp_and_lift`` (once) and reports ``info["lift_success"]`` from then on.
     * ``render_mode``, ``camera`` (one of ``CAMERAS``), ``width``, ``height``.
 
     ## Version History
@@ -469,7 +469,7 @@ class OccludedGraspEnv(GoalEnv):
     def grasp_and_lift(self) -> bool:
         """Close the fingers, lift the hand 0.15 m, and report whether the box rose 0.11 m.
 
-        See :mod:`occluded_grasp_env.grasp`. A blow-up during the lift returns False (and,
+        See ``occluded_grasp_env.grasp``. A blow-up during the lift returns False (and,
         when the env runs it at ``horizon``, that step reports ``physics_error``).
         """
         return self._grasp_and_lift().lifted

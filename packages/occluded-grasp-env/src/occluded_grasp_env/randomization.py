@@ -1,6 +1,6 @@
 """Everything that may vary between episodes, as (min, max) ranges a curriculum can edit live.
 
-One :class:`Randomization` holds the ranges of one task. The env samples one value of each range
+One ``Randomization`` holds the ranges of one task. The env samples one value of each range
 at every reset (uniformly; a range with ``low == high`` is a constant). Changing any field on a
 live env takes effect at the next reset; only a change of the box size recompiles the model.
 """

@@ -1,4 +1,4 @@
-"""A torch twin of :func:`occluded_grasp_env.reward.reward_terms`, for GPU/CPU replay buffers.
+"""A torch twin of ``occluded_grasp_env.reward.reward_terms``, for GPU/CPU replay buffers.
 
 TorchRL's HER buffer recomputes rewards on tensors; converting each batch to numpy and back would
 cost more than the reward itself. This module needs torch, which the env package does not: import

@@ -89,7 +89,7 @@ def compose_pose(
 def relative_pose(
     frame_pos: ArrayLike, frame_quat: ArrayLike, pos: ArrayLike, quat: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
-    """Inverse of :func:`compose_pose`: the pose ``(pos, quat)`` seen from ``frame``."""
+    """Inverse of ``compose_pose``: the pose ``(pos, quat)`` seen from ``frame``."""
     inv = quat_conj(frame_quat)
     local = quat_rotate(inv, np.asarray(pos, dtype=np.float64) - np.asarray(frame_pos))
     return local, quat_mul(inv, quat)

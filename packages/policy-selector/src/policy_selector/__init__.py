@@ -1,6 +1,6 @@
 """Choose, per episode, which occluded-grasping policy to run.
 
-``SelectorPolicy`` puts several policies behind the one :class:`Policy` interface; the
+``SelectorPolicy`` puts several policies behind the one ``Policy`` interface; the
 ``SizeSelector`` (box size against the gripper), ``QValueSelector`` (the policies' own critics) and
 ``OracleSelector`` (the true occlusion type, for evaluation) decide which runs. ``from_pretrained``
 and ``from_checkpoints`` build one over trained policies.

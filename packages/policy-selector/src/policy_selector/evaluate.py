@@ -1,6 +1,6 @@
 """Evaluating a selector over scenarios: the DeepRob report's Tables II/III for our system.
 
-Each scenario is one registered env (:mod:`policy_selector.scenarios`). An episode records which
+Each scenario is one registered env (``policy_selector.scenarios``). An episode records which
 policy the selector chose, which one it should have chosen, success, lift success, the final
 reward and whether the physics blew up.
 """

@@ -29,7 +29,7 @@ def from_pretrained(selector: str, *, calibrated: bool = True) -> SelectorPolicy
     """Over the pretrained ``ground`` and ``side`` policies of occluded-grasp-agents.
 
     With ``calibrated`` (the default), their critics are the shipped re-fit on all three
-    scenarios (:mod:`policy_selector.calibration`), which the Q-value rule needs; the actions
+    scenarios (``policy_selector.calibration``), which the Q-value rule needs; the actions
     are the same either way.
     """
     missing = [name for name in PRETRAINED_SOURCES if name not in pretrained_names()]

@@ -1,6 +1,6 @@
 """``SelectorPolicy``: several policies behind the one ``Policy`` interface.
 
-Pure: it knows no env, checkpoint or file; :mod:`policy_selector.loading` builds one from
+Pure: it knows no env, checkpoint or file; ``policy_selector.loading`` builds one from
 checkpoints or the pretrained policies.
 """
 

@@ -150,7 +150,7 @@ class OracleSelector(_DecideOnce):
         return Decision(name, f"true occlusion type {kind!r}")
 
 
-#: Selector name → class, for command lines and :func:`make_selector`.
+#: Selector name → class, for command lines and ``make_selector``.
 SELECTORS: Final[dict[str, type[SizeSelector | QValueSelector | OracleSelector]]] = {
     "size": SizeSelector,
     "qvalue": QValueSelector,
