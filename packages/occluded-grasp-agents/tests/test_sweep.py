@@ -12,6 +12,7 @@ from occluded_grasp_agents.sweep import (
     check_train_args,
     iqm_with_interval,
     parse_seeds,
+    requested,
     seed_result,
     train_command,
 )
@@ -34,6 +35,12 @@ def test_seeds_parse_ranges_and_lists() -> None:
 def test_the_sweep_owns_seed_out_and_resume() -> None:
     with pytest.raises(ValueError, match=r"\['--seed', '--out=x'\]: the sweep sets"):
         check_train_args(["--total-steps", "80", "--seed", "3", "--out=x"])
+
+
+def test_unknown_train_options_are_refused_before_any_run(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"\['--bogus', '3'\]: not occluded-grasp-train options"):
+        requested(["--total-steps", "80", "--bogus", "3"])
+    assert requested(["--total-steps=90", "--no-progress"]).total_steps == 90
 
 
 def test_seed_result_reads_the_first_evaluation_at_90_and_what_followed() -> None:
