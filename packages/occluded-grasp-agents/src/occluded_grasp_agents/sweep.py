@@ -17,6 +17,7 @@ import shlex
 import statistics
 import subprocess
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
@@ -136,9 +137,11 @@ def iqm_with_interval(values: Sequence[float], seed: int = 0) -> tuple[float, tu
 
     # rliable (through arch) takes a legacy RandomState; a fixed one makes the interval repeatable.
     random_state = np.random.RandomState(seed)
-    point, interval = library.get_interval_estimates(
-        scores, aggregate, reps=BOOTSTRAP_REPS, random_state=random_state
-    )
+    with warnings.catch_warnings():  # arch 7.2 deprecates the RandomState that rliable passes it
+        warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+        point, interval = library.get_interval_estimates(
+            scores, aggregate, reps=BOOTSTRAP_REPS, random_state=random_state
+        )
     low, high = interval["recipe"][:, 0]
     return float(point["recipe"][0]), (float(low), float(high))
 
