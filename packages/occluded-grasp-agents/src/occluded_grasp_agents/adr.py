@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -165,19 +165,37 @@ class ADR:
         return {b.name: b.value for b in self.boundaries}
 
 
+class RoundHolder(Protocol):
+    """Where the running round is kept (``Progress`` in training)."""
+
+    trial: dict[str, Any] | None
+
+
+class _Holder:
+    trial: dict[str, Any] | None = None
+
+
 class Rounds:
     """Training in rounds of ``trial_episodes`` episodes, each a trial or a plain round.
 
     Rounds last ``trial_episodes`` episodes whether they are trials or not, as the original's
     10-episode collections do, so about ``probability`` of all episodes are trials; drawing per
     episode instead would make nearly all of them trials. ``state`` is the running round as
-    JSON (its trial's boundary, None for a plain round; episodes left; the trial's successes),
-    saved in every checkpoint.
+    JSON (its trial's boundary, None for a plain round; episodes left; the trial's successes);
+    it lives in ``holder.trial`` (the trainer's checkpointed counters), so nothing keeps a copy.
     """
 
-    def __init__(self, adr: ADR, state: dict[str, Any] | None = None) -> None:
+    def __init__(self, adr: ADR, holder: RoundHolder | None = None) -> None:
         self.adr = adr
-        self.state = state
+        self.holder: RoundHolder = holder if holder is not None else _Holder()
+
+    @property
+    def state(self) -> dict[str, Any] | None:
+        return self.holder.trial
+
+    @state.setter
+    def state(self, value: dict[str, Any] | None) -> None:
+        self.holder.trial = value
 
     def current(self) -> Trial | None:
         """The running round's trial (a new round starts if none runs), or None in a plain round."""

@@ -20,10 +20,10 @@ from occluded_grasp_agents.config import (
     load_json,
 )
 from occluded_grasp_agents.evaluate import run_episodes, summarize
-from occluded_grasp_agents.goal_sweep import check_goals, plot_sweeps, sweep
+from occluded_grasp_agents.goal_sweep import check_goals, check_labels, plot_sweeps, sweep
 from occluded_grasp_agents.io import read_json, write_json
 from occluded_grasp_agents.plot import plot_runs
-from occluded_grasp_agents.policy import load_policy
+from occluded_grasp_agents.policy import LoadedPolicy, load_policy
 from occluded_grasp_agents.sweep import parse_seeds, run_sweep
 from occluded_grasp_agents.trainer import Trainer, describe
 from occluded_grasp_env import CAMERAS
@@ -142,10 +142,14 @@ def eval_main(argv: list[str] | None = None) -> int:
         parser.error(str(err))
 
 
-def _evaluate(args: argparse.Namespace) -> int:
+def _policy_and_env(args: argparse.Namespace) -> tuple[LoadedPolicy, str, dict[str, Any]]:
+    """The policy, and the env it is evaluated on: its own unless ``--env-id``/``--env-kwargs`` say."""
     policy = load_policy(args.policy)
-    env_id = args.env_id or policy.env_id
-    kwargs = {**policy.env_kwargs, **args.env_kwargs}
+    return policy, args.env_id or policy.env_id, {**policy.env_kwargs, **args.env_kwargs}
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    policy, env_id, kwargs = _policy_and_env(args)
     results = run_episodes(
         policy.act, env_id, kwargs, args.episodes, lift=args.lift, video=args.video, camera=args.camera
     )
@@ -174,14 +178,9 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _goal_sweep(args: argparse.Namespace) -> int:
     check_goals(args.goals)
     labels = args.labels or [args.policy, *(path.stem for path in args.compare)]
-    if len(labels) != 1 + len(args.compare):
-        raise ValueError(
-            f"--labels: {len(labels)} given, need {1 + len(args.compare)} (this sweep and each --compare)"
-        )
+    check_labels(labels, 1 + len(args.compare))  # before the sweep's episodes, not after
     earlier = [read_json(path) for path in args.compare]
-    policy = load_policy(args.policy)
-    env_id = args.env_id or policy.env_id
-    kwargs = {**policy.env_kwargs, **args.env_kwargs}
+    policy, env_id, kwargs = _policy_and_env(args)
     rows = sweep(policy.act, env_id, kwargs, args.goals, args.episodes, lift=args.lift, log=print)
     result = {
         "policy": str(args.policy),

@@ -26,6 +26,12 @@ def check_goals(goals: Sequence[float]) -> None:
         raise ValueError(f"--goals {bad}: each u must be in [{PERIMETER[0]:g}, {PERIMETER[1]:g}]")
 
 
+def check_labels(labels: Sequence[str], sweeps: int) -> None:
+    """One legend label per sweep drawn (this one and each ``--compare``)."""
+    if len(labels) != sweeps:
+        raise ValueError(f"--labels: {len(labels)} given, need {sweeps} (this sweep and each --compare)")
+
+
 def sweep(
     act: ActFn,
     env_id: str,
@@ -55,10 +61,7 @@ def sweep(
 
 def plot_sweeps(results: Sequence[Mapping[str, Any]], labels: Sequence[str], path: Path) -> None:
     """Success against u, one line per sweep (each a ``--json`` payload of a goal sweep)."""
-    if len(labels) != len(results):
-        raise ValueError(
-            f"--labels: {len(labels)} given, need {len(results)} (this sweep and each --compare)"
-        )
+    check_labels(labels, len(results))
     import matplotlib
 
     matplotlib.use("Agg")

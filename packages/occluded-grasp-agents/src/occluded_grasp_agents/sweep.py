@@ -18,7 +18,7 @@ import statistics
 import subprocess
 import sys
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -146,13 +146,18 @@ def iqm_with_interval(values: Sequence[float], seed: int = 0) -> tuple[float, tu
     return float(point["recipe"][0]), (float(low), float(high))
 
 
-def summarize_sweep(out: Path, seeds: Sequence[int], train_args: Sequence[str]) -> dict[str, Any]:
-    """``summary.json``'s contents, from the runs' folders."""
+def histories(out: Path, seeds: Sequence[int]) -> dict[int, list[dict[str, Any]]]:
+    """Each run's evaluation rows (``history.json``; none for a run that has not evaluated yet)."""
+    paths = {seed: run_folder(out, seed) / "history.json" for seed in seeds}
+    return {seed: read_json(path) if path.is_file() else [] for seed, path in paths.items()}
+
+
+def summarize_sweep(
+    out: Path, train_args: Sequence[str], rows: Mapping[int, Sequence[dict[str, Any]]]
+) -> dict[str, Any]:
+    """``summary.json``'s contents, from the runs' evaluation rows (see ``histories``)."""
     config = requested(train_args)
-    results = []
-    for seed in seeds:
-        path = run_folder(out, seed) / "history.json"
-        results.append(seed_result(seed, read_json(path) if path.is_file() else []))
+    results = [seed_result(seed, history) for seed, history in rows.items()]
     reached = [r for r in results if r.steps_to_90 is not None]
     # A run that never reached the threshold counts at its budget: a lower bound on its steps.
     steps = [
@@ -180,18 +185,17 @@ def summarize_sweep(out: Path, seeds: Sequence[int], train_args: Sequence[str]) 
     }
 
 
-def plot_sweep(out: Path, seeds: Sequence[int]) -> None:
-    """Every seed's evaluation curve, and the median and IQM across seeds at each evaluation step."""
+def plot_sweep(out: Path, rows: Mapping[int, Sequence[dict[str, Any]]]) -> None:
+    """Every seed's evaluation curve, and the median and interquartile band across seeds."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    curves = {}
-    for seed in seeds:
-        path = run_folder(out, seed) / "history.json"
-        rows = read_json(path) if path.is_file() else []
-        curves[seed] = {int(row["env_steps"]): 100 * row["success_rate"] for row in rows}
+    curves = {
+        seed: {int(row["env_steps"]): 100 * row["success_rate"] for row in history}
+        for seed, history in rows.items()
+    }
     steps = sorted({s for curve in curves.values() for s in curve})
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     for seed, curve in curves.items():
@@ -246,7 +250,8 @@ def run_sweep(
     failed = [seed for seed, code in codes.items() if code != 0]
     if failed:
         raise RuntimeError(f"seeds {failed} failed; their train.log says why (rerun the sweep to resume)")
-    summary = summarize_sweep(out, seeds, train_args)
+    rows = histories(out, seeds)
+    summary = summarize_sweep(out, train_args, rows)
     write_json(out / SUMMARY_FILE, summary)
-    plot_sweep(out, seeds)
+    plot_sweep(out, rows)
     return summary

@@ -154,7 +154,7 @@ class Trainer:
             self.adr,
             Progress(next_eval=config.eval_interval or config.total_steps),
         )
-        self.rounds = Rounds(self.adr) if self.adr is not None else None
+        self.rounds = Rounds(self.adr, self.progress) if self.adr is not None else None
         self.batch_frames = MAX_EPISODE_STEPS * config.num_envs
         self.collector: Collector | None = None
         self.loggers: list[Any] = []
@@ -170,7 +170,7 @@ class Trainer:
         self.out.mkdir(parents=True, exist_ok=True)
         continued = resume or bool(self.config.warm_start)
         if resume:
-            self._load_state(self.out / STATE_DIR, RUNTIME_SETTINGS)
+            self.state.load(self.out / STATE_DIR, RUNTIME_SETTINGS)
         else:
             if self.config.warm_start:
                 self._warm_start(Path(self.config.warm_start))
@@ -251,7 +251,6 @@ class Trainer:
         p.env_steps += int(batch.numel())
         p.batches += 1
         trial_score = self.rounds.count(trial, final_success.tolist()) if self.rounds is not None else None
-        p.trial = self.rounds.state if self.rounds is not None else None
 
         losses: list[dict[str, float]] = []
         start = time.perf_counter()
@@ -416,14 +415,9 @@ class Trainer:
         """
         if source.resolve() == self.out.resolve():
             raise ValueError(f"--warm-start {source} is this run's own folder; use --resume")
-        self._load_state(source / STATE_DIR, WARM_START_SETTINGS, flag="--warm-start")
+        self.state.load(source / STATE_DIR, WARM_START_SETTINGS, flag="--warm-start")
         self.progress.best_eval = None
         copy_logs(source, self.out)
-
-    def _load_state(self, folder: Path, may_change: tuple[str, ...], flag: str = "--resume") -> None:
-        self.state.load(folder, may_change, flag)
-        if self.adr is not None:
-            self.rounds = Rounds(self.adr, self.progress.trial)
 
 
 def is_better(evaluation: Mapping[str, Any], best: Mapping[str, Any] | None) -> bool:

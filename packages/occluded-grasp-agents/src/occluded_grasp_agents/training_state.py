@@ -9,7 +9,7 @@ leaves the previous checkpoint. Nothing in it is pickled.
 from __future__ import annotations
 
 import shutil
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -114,7 +114,10 @@ class TrainingState:
         same_adr = saved.adr == self.config.adr
         if self.adr is not None and same_adr:
             self.adr.load_state_dict(meta["adr"])
-        self.progress = Progress(**meta["progress"])
+        # In place: whoever holds the counters (the trainer, its ADR rounds) sees the restored ones.
+        restored = Progress(**meta["progress"])
+        for name in (f.name for f in fields(Progress)):
+            setattr(self.progress, name, getattr(restored, name))
         if not same_adr:
             self.progress.trial = None
         torch.set_rng_state(load_tensors(folder / "rng.safetensors")["torch"])

@@ -165,8 +165,9 @@ class OccludedGraspEnv(GoalEnv):
 
     * v1: the torque law and the observation read the current kinematics (``osc_kinematics=
       "current"``); in v0 they lagged one physics step (5 ms with ``"fast"``) behind the state.
-    * v0: first release. Info keys ``pos_diff``/``rot_diff`` were renamed ``pos_diff_cm`` and
-      ``rot_diff_deg`` (units in the name); a physics blow-up reports no success.
+      With v1, in both versions: info keys ``pos_diff``/``rot_diff`` became ``pos_diff_cm`` and
+      ``rot_diff_deg`` (units in the name), and a physics blow-up reports no success.
+    * v0: first release.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 2}
