@@ -53,3 +53,24 @@ def wilson_by_inversion(hits: int, n: int, z: float = 1.96) -> tuple[float, floa
         return inside
 
     return edge(0.0), edge(1.0)
+
+
+def pushed_box_archive(env_id: str = "OccludedGrasp-None-v1") -> dict[str, Any]:
+    """A start-state archive (``RestartFromVisited.state_dict()``) of one scripted push of the box.
+
+    Tiny runs never touch the box, so their own archive stays empty; tests seed it with this.
+    """
+    import gymnasium
+    import numpy as np
+
+    from occluded_grasp_env.curriculum import RestartFromVisited
+    from occluded_grasp_env.scripted import move_towards
+
+    env = RestartFromVisited(gymnasium.make(env_id), 0.5)
+    obs, info = env.reset(seed=0)
+    start = np.array(info["object_pose"][:3])
+    for k in range(20):
+        offset = (-0.06, 0.0, 0.06) if k < 8 else (-0.06, 0.0, 0.0) if k < 14 else (0.05, 0.0, 0.0)
+        obs, _, _, _, info = env.step(move_towards(obs["observation"], start + np.array(offset)))
+    env.close()
+    return env.state_dict()

@@ -10,7 +10,7 @@ import gymnasium
 import numpy as np
 import pytest
 import torch
-from agent_helpers import tiny_config, train
+from agent_helpers import pushed_box_archive, tiny_config, train
 from safetensors.torch import load_file
 
 from occluded_grasp_agents import load_policy
@@ -274,3 +274,38 @@ def test_target_entropy_is_set_per_action_dimension(tmp_path: Path) -> None:
     assert float(runs[0.69].loss.target_entropy) == pytest.approx(6 * 0.69)
     alphas = {per_dim: float(trainer.loss.log_alpha.exp()) for per_dim, trainer in runs.items()}
     assert alphas[0.69] > 1.0 > alphas[-1.0]
+
+
+def _curriculum_run(out: Path, total_steps: int, archive: dict[str, Any] | None, resume: bool = False) -> Any:
+    from occluded_grasp_agents.trainer import Trainer
+
+    trainer = Trainer(
+        tiny_config(env_id="OccludedGrasp-None-v1", restart_prob=0.5, total_steps=total_steps), out
+    )
+    if archive is not None:
+        trainer.curriculum.load_state_dict(archive)  # type: ignore[union-attr]
+    trainer.run(resume=resume)
+    return trainer
+
+
+def test_start_state_curriculum_restarts_episodes_and_resumes_bit_for_bit(tmp_path: Path) -> None:
+    archive = pushed_box_archive()
+    _curriculum_run(tmp_path / "full", 240, archive)
+    _curriculum_run(tmp_path / "split", 120, archive)
+    resumed = _curriculum_run(tmp_path / "split", 240, None, resume=True)
+    assert len(resumed.curriculum.archive) >= len(archive["cells"])  # restored, not empty
+    restarted = (tmp_path / "full" / "logs" / "csv" / "scalars" / "train" / "train_restarted.csv").read_text()
+    flags = [float(line.split(",")[1]) for line in restarted.split()]
+    assert len(flags) == 6 and 0.0 in flags and 1.0 in flags  # one episode per batch, both kinds
+    for name in ("actor.safetensors", "critic.safetensors"):
+        a = load_file(str(tmp_path / "full" / "policy" / name))
+        b = load_file(str(tmp_path / "split" / "policy" / name))
+        assert all(torch.equal(a[k], b[k]) for k in a), f"{name} differs after resume"
+    assert (
+        tmp_path / "split" / "logs" / "csv" / "scalars" / "train" / "train_restarted.csv"
+    ).read_text() == restarted
+
+
+def test_the_curriculum_needs_one_env_in_the_trainer_process() -> None:
+    with pytest.raises(ValueError, match=r"restart_prob=0\.5 needs num_envs=1, got num_envs=2"):
+        tiny_config(restart_prob=0.5, num_envs=2).validate()

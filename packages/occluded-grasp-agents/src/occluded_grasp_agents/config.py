@@ -75,6 +75,12 @@ class TrainConfig:
         "actions in ADR trial episodes: stochastic (the training actions, as in the original) or "
         "deterministic (the policy that evaluation and users run)",
     )
+    restart_prob: float = _f(
+        0.0,
+        "fraction of training episodes that start from a state an earlier training episode reached "
+        "(a start-state curriculum over box tilt and shift; evaluation always starts fresh; needs "
+        "--num-envs 1)",
+    )
     num_envs: int = _f(1, "parallel envs (a ParallelEnv of worker processes when > 1)")
     seed: int = _f(0, "seed of torch, the envs and ADR")
     eval_interval: int = _f(4000, "env steps between deterministic evaluations (0: only at the end)")
@@ -122,6 +128,11 @@ class TrainConfig:
             ),
             (self.buffer_size >= self.batch_size, f"buffer_size={self.buffer_size} must be >= batch_size"),
             (self.num_envs >= 1, f"num_envs={self.num_envs} must be >= 1"),
+            (0.0 <= self.restart_prob < 1.0, f"restart_prob={self.restart_prob} must be in [0, 1)"),
+            (
+                self.restart_prob == 0.0 or self.num_envs == 1,
+                f"restart_prob={self.restart_prob} needs num_envs=1, got num_envs={self.num_envs}",
+            ),
             (self.eval_interval >= 0, f"eval_interval={self.eval_interval} must be >= 0"),
             (self.eval_episodes >= 1, f"eval_episodes={self.eval_episodes} must be >= 1"),
             (self.checkpoint_minutes > 0, f"checkpoint_minutes={self.checkpoint_minutes} must be > 0"),

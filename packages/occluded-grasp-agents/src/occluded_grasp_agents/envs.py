@@ -6,12 +6,14 @@ import logging
 from collections.abc import Mapping
 from typing import Any
 
+import gymnasium
 import torch
 from torchrl.data import Unbounded
-from torchrl.envs import DoubleToFloat, EnvBase, GymEnv, ParallelEnv, TransformedEnv
+from torchrl.envs import DoubleToFloat, EnvBase, GymEnv, GymWrapper, ParallelEnv, TransformedEnv
 from torchrl.envs.libs.gym import default_info_dict_reader
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
+from occluded_grasp_env.curriculum import RestartFromVisited
 from occluded_grasp_env.reward import GEOMETRY_KEYS
 
 # TorchRL logs an INFO line per env about inferring info specs from a dummy rollout.
@@ -23,9 +25,16 @@ logging.getLogger("torchrl").setLevel(logging.WARNING)
 TRAINING_INFO_KEYS = ("is_success", *GEOMETRY_KEYS)
 
 
-def make_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any]) -> TransformedEnv:
-    """``GymEnv`` with the info entries training needs as tensordict keys, in float32."""
-    base = GymEnv(env_id, **dict(env_kwargs))
+def make_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any], restart_prob: float = 0.0) -> TransformedEnv:
+    """``GymEnv`` with the info entries training needs as tensordict keys, in float32.
+
+    ``restart_prob > 0`` wraps the env in the start-state curriculum (``RestartFromVisited``).
+    """
+    base: GymWrapper
+    if restart_prob > 0:
+        base = GymWrapper(RestartFromVisited(gymnasium.make(env_id, **dict(env_kwargs)), restart_prob))
+    else:
+        base = GymEnv(env_id, **dict(env_kwargs))
     # Explicit specs: without them TorchRL infers shapes from a dummy rollout, which its
     # ParallelEnv workers do not see.
     specs = {
@@ -50,11 +59,25 @@ class _EnvFactory:
         return make_torchrl_env(self.env_id, self.env_kwargs)
 
 
-def make_training_env(env_id: str, env_kwargs: Mapping[str, Any], num_envs: int) -> EnvBase:
-    """One env in this process, or ``num_envs`` in worker processes (``ParallelEnv``)."""
+def make_training_env(
+    env_id: str, env_kwargs: Mapping[str, Any], num_envs: int, restart_prob: float = 0.0
+) -> EnvBase:
+    """One env in this process, or ``num_envs`` in worker processes (``ParallelEnv``).
+
+    The start-state curriculum needs the env in this process (the trainer checkpoints its archive).
+    """
     if num_envs == 1:
-        return make_torchrl_env(env_id, env_kwargs)
+        return make_torchrl_env(env_id, env_kwargs, restart_prob)
+    if restart_prob > 0:
+        raise ValueError(f"restart_prob={restart_prob} needs num_envs=1, got num_envs={num_envs}")
     return ParallelEnv(num_envs, _EnvFactory(env_id, env_kwargs), mp_start_method="spawn")
+
+
+def curriculum_of(env: EnvBase) -> RestartFromVisited | None:
+    """The start-state curriculum inside a training env made here, if it has one."""
+    base = env.base_env if isinstance(env, TransformedEnv) else env
+    inner = getattr(base, "_env", None)
+    return inner if isinstance(inner, RestartFromVisited) else None
 
 
 def set_ranges(env: EnvBase, ranges: Mapping[str, tuple[float, float]]) -> None:

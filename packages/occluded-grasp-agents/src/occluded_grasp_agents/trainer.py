@@ -29,7 +29,7 @@ from occluded_grasp_agents.adr import ADR, Rounds, load_adr_config
 from occluded_grasp_agents.checkpoint import critic_state_dict, save_policy_checkpoint
 from occluded_grasp_agents.config import RUNTIME_SETTINGS, TrainConfig
 from occluded_grasp_agents.direct_loss import DirectSACLoss
-from occluded_grasp_agents.envs import make_training_env, set_ranges
+from occluded_grasp_agents.envs import curriculum_of, make_training_env, set_ranges
 from occluded_grasp_agents.evaluate import run_episodes, summarize
 from occluded_grasp_agents.her import GEOMETRY_KEYS, make_replay_buffer, sample_minibatches
 from occluded_grasp_agents.io import read_json, write_json
@@ -114,7 +114,8 @@ class Trainer:
         self.adr = (
             None if config.adr == "none" else ADR(load_adr_config(config.adr), base_ranges, seed=config.seed)
         )
-        self.env = make_training_env(config.env_id, config.env_kwargs, config.num_envs)
+        self.env = make_training_env(config.env_id, config.env_kwargs, config.num_envs, config.restart_prob)
+        self.curriculum = curriculum_of(self.env)
 
         # --- model and loss ----------------------------------------------------------------
         self.actor = make_actor(self.spec)
@@ -153,6 +154,7 @@ class Trainer:
             self.buffer,
             self.adr,
             Progress(next_eval=config.eval_interval or config.total_steps),
+            self.curriculum,
         )
         self.rounds = Rounds(self.adr, self.progress) if self.adr is not None else None
         self.batch_frames = MAX_EPISODE_STEPS * config.num_envs
@@ -230,6 +232,8 @@ class Trainer:
         trial = self.rounds.current() if self.rounds is not None else None
         set_ranges(self.env, self.adr.ranges(trial) if self.adr is not None else {})
         deterministic = trial is not None and cfg.adr_trials == "deterministic"
+        if self.curriculum is not None:
+            self.curriculum.enabled = trial is None  # ADR trials measure the task from its start
         self.collector.exploration_type = (  # type: ignore[union-attr]
             ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
         )
@@ -273,6 +277,9 @@ class Trainer:
             "train_success": float(final_success.mean()),
             "train_final_reward": float(episodes[:, -1]["next", "reward"].mean()),
         }
+        if self.curriculum is not None:
+            out["train_restarted"] = float(self.curriculum.restarted)
+            out["train_archive_cells"] = float(len(self.curriculum.archive))
         if trial is not None and trial_score is not None and self.adr is not None:
             out[f"trial_{self.adr.boundaries[trial.boundary].name}"] = trial_score
         for key in ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy"):

@@ -29,10 +29,12 @@ from occluded_grasp_agents.io import (
     write_json,
     write_text,
 )
+from occluded_grasp_env.curriculum import RestartFromVisited
 
 STATE_DIR = "state"
 LOG_DIR = "logs"
 STATE_FILE = "trainer.json"
+CURRICULUM_FILE = "start_states.json"
 #: The optimizer's name in ``trainer.json``. Checkpoints written before the three Adam optimizers
 #: were grouped into one name them ``actor``, ``critic`` and ``alpha``; both load.
 OPTIMIZER = "optimizer"
@@ -66,6 +68,8 @@ class TrainingState:
     buffer: ReplayBuffer
     adr: ADR | None
     progress: Progress
+    #: the start-state curriculum's archive (``--restart-prob``), if the run has one
+    curriculum: RestartFromVisited | None = None
 
     def save(self, folder: Path) -> None:
         """Write ``folder`` atomically (beside it, then renamed)."""
@@ -77,6 +81,8 @@ class TrainingState:
         save_tensors(folder / "optimizers.safetensors", tensors)
         save_tensors(folder / "rng.safetensors", {"torch": torch.get_rng_state()})
         self.buffer.dumps(str(folder / "buffer"))
+        if self.curriculum is not None:
+            write_json(folder / CURRICULUM_FILE, self.curriculum.state_dict())
         write_json(
             folder / STATE_FILE,
             {
@@ -121,6 +127,12 @@ class TrainingState:
         if not same_adr:
             self.progress.trial = None
         torch.set_rng_state(load_tensors(folder / "rng.safetensors")["torch"])
+        if self.curriculum is not None:
+            if not (folder / CURRICULUM_FILE).is_file():
+                raise FileNotFoundError(
+                    f"{folder}: no start-state archive ({CURRICULUM_FILE}) to continue from"
+                )
+            self.curriculum.load_state_dict(read_json(folder / CURRICULUM_FILE))
 
     def _load_optimizer(self, skeletons: dict[str, Any], tensors: dict[str, torch.Tensor]) -> None:
         if OPTIMIZER in skeletons:

@@ -181,6 +181,32 @@ class OperationalSpaceController:
         self.posture = data.qpos[ids.arm_qpos].copy()
         self.rejected_goals = 0
 
+    def state(self) -> dict[str, FloatArray]:
+        """Goal and reference pose: what an episode restarted from a snapshot must continue with."""
+        return {
+            "goal_pos": self.goal_pos.copy(),
+            "goal_rot": self.goal_rot.copy(),
+            "initial_pos": self.initial_pos.copy(),
+            "initial_rot": self.initial_rot.copy(),
+            "posture": self.posture.copy(),
+        }
+
+    def restore(self, state: dict[str, FloatArray]) -> None:
+        """Continue from ``state()``; the rejected-goal count starts again at zero."""
+        shapes = {
+            "goal_pos": (3,),
+            "goal_rot": (3, 3),
+            "initial_pos": (3,),
+            "initial_rot": (3, 3),
+            "posture": (7,),
+        }
+        for name, shape in shapes.items():
+            value = np.asarray(state[name], dtype=np.float64)
+            if value.shape != shape:
+                raise ValueError(f"controller state {name!r} has shape {value.shape}, expected {shape}")
+            setattr(self, name, value.copy())
+        self.rejected_goals = 0
+
     # --- action → goal -----------------------------------------------------------------------
 
     def set_action(self, action: FloatArray, max_translation: float, max_rotation: float) -> bool:

@@ -45,6 +45,7 @@ from occluded_grasp_env.scene import (
     compile_scene,
     set_box_mass,
 )
+from occluded_grasp_env.snapshots import EpisodeSnapshot
 
 #: Start joints of the arm (radians): the gripper points down above the box.
 INITIAL_JOINTS: Final = np.array([0.0, 0.15, 0.0, -2.44, 0.0, 2.62, -0.784])
@@ -74,6 +75,8 @@ _WARNINGS: Final = tuple(
         mujoco.mjtWarning.mjWARN_BADCTRL,
     )
 )
+#: What a snapshot keeps of MuJoCo's state: enough to continue the physics exactly.
+_SNAPSHOT_STATE: Final = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 # Offsets that put each planar angle of the xz observation away from atan2's ±π cut.
 _Q_MINUS_PI: Final = axis_angle_quat((0.0, 1.0, 0.0), -math.pi)
 _Q_MINUS_HALF_PI: Final = axis_angle_quat((0.0, 1.0, 0.0), -math.pi / 2)
@@ -336,9 +339,10 @@ class OccludedGraspEnv(GoalEnv):
         """Start an episode. ``options={"occlusion_type": ...}`` picks the type of a mixed env."""
         super().reset(seed=seed)
         rng = self.np_random
-        kind = self._choose_type(options)
+        start = self._start_snapshot(options)
+        kind = start.occlusion_type if start is not None else self._choose_type(options)
         self._current_type = kind
-        values = self.randomizations[kind].sample(rng)
+        values = dict(start.values) if start is not None else self.randomizations[kind].sample(rng)
         size = (values["object_size_x"], values["object_size_y"], values["object_size_z"])
         if not np.array_equal(np.array(size), self._object_size):
             self._load_model(size)
@@ -346,13 +350,18 @@ class OccludedGraspEnv(GoalEnv):
         model, data, ids = self.model, self.data, self.ids
         mujoco.mj_resetData(model, data)
 
-        noise = rng.normal(0.0, self.joint_noise, 7) if self.joint_noise > 0 else np.zeros(7)
-        data.qpos[ids.arm_qpos] = np.clip(INITIAL_JOINTS + noise, ids.arm_joint_low, ids.arm_joint_high)
-        data.qpos[ids.finger_qpos] = FINGER_OPEN
-        data.ctrl[ids.finger_ctrl] = FINGER_OPEN
-        self._place_object(values)
-        mujoco.mj_forward(model, data)
-        self.controller.reset()
+        if start is not None:
+            mujoco.mj_setState(model, data, start.physics, _SNAPSHOT_STATE)
+            mujoco.mj_forward(model, data)
+            self.controller.restore(start.controller)
+        else:
+            noise = rng.normal(0.0, self.joint_noise, 7) if self.joint_noise > 0 else np.zeros(7)
+            data.qpos[ids.arm_qpos] = np.clip(INITIAL_JOINTS + noise, ids.arm_joint_low, ids.arm_joint_high)
+            data.qpos[ids.finger_qpos] = FINGER_OPEN
+            data.ctrl[ids.finger_ctrl] = FINGER_OPEN
+            self._place_object(values)
+            mujoco.mj_forward(model, data)
+            self.controller.reset()
 
         half = 0.5 * self._object_size
         self._goal = grasp_pose(values["goal"], half, kind)
@@ -366,6 +375,33 @@ class OccludedGraspEnv(GoalEnv):
         if self.render_mode == "human":
             self.render()
         return _copy_obs(obs), _copy_info(info)
+
+    def snapshot(self) -> EpisodeSnapshot:
+        """The running episode's state; ``reset(options={"start_from": it})`` continues from it."""
+        if self._last is None:
+            raise RuntimeError("call reset() before snapshot()")
+        physics = np.empty(mujoco.mj_stateSize(self.model, _SNAPSHOT_STATE))
+        mujoco.mj_getState(self.model, self.data, physics, _SNAPSHOT_STATE)
+        return EpisodeSnapshot(self._current_type, dict(self._episode), physics, self.controller.state())
+
+    def _start_snapshot(self, options: dict[str, Any] | None) -> EpisodeSnapshot | None:
+        start = (options or {}).get("start_from")
+        if start is None:
+            return None
+        if not isinstance(start, EpisodeSnapshot):
+            raise ValueError(
+                "options['start_from'] must be an EpisodeSnapshot (from env.snapshot()), "
+                f"got {type(start).__name__}"
+            )
+        if start.occlusion_type not in self.occlusion_types:
+            raise ValueError(
+                f"snapshot occlusion_type={start.occlusion_type!r}; "
+                f"allowed here: {list(self.occlusion_types)}"
+            )
+        missing = sorted(set(Randomization.names()) - set(start.values))
+        if missing:
+            raise ValueError(f"snapshot values lack {missing}")
+        return start
 
     def _choose_type(self, options: dict[str, Any] | None) -> OcclusionType:
         requested = (options or {}).get("occlusion_type")

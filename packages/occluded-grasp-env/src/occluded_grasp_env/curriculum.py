@@ -1,0 +1,169 @@
+"""A start-state curriculum: some episodes start from states earlier episodes reached.
+
+Why: in the Ground task a learner has to tip the box past about 40° and catch it before any
+episode succeeds, and a run that never gets there never sees a success to learn from. Restarting
+part of the training episodes from the furthest states the learner's own episodes reached (the
+idea of Go-Explore, Ecoffet et al. 2021, and of reverse curricula, Florensa et al. 2017) gives
+those states as much practice as the start state, without demonstrations: every start state is
+one the env's physics produced under the learner's actions.
+
+States are archived by *cell*: the box's tilt (the angle between its z axis and the world's, in
+``tilt_bin_deg`` bins) and how far it moved horizontally from where its episode began (in
+``shift_bin_m`` bins, the last bin open-ended). A restart picks a cell uniformly among those
+visited other than the start cell, so rarely reached states are restarted from as often as
+common ones, then one of the cell's states. Each cell keeps at most ``per_cell`` states
+(reservoir sampling, so a cell's states are a uniform sample of its visits).
+
+Evaluation never uses this wrapper: it measures the task from its real start.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+from occluded_grasp_env.env import OccludedGraspEnv
+from occluded_grasp_env.rotations import FloatArray
+from occluded_grasp_env.snapshots import EpisodeSnapshot
+
+Cell = tuple[int, int]
+#: The cell of a box that lies as it started.
+START_CELL: Cell = (0, 0)
+
+
+class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
+    """Start a fraction ``restart_prob`` of episodes from archived states of earlier episodes.
+
+    ``info["restarted"]`` (reset and every step) says whether the episode began from a snapshot.
+    ``enabled = False`` pauses restarts (e.g. for curriculum trials that must start fresh);
+    recording goes on. ``state_dict()`` / ``load_state_dict()`` save and restore the archive and
+    the wrapper's random stream, so a resumed training run restarts from the same states.
+    """
+
+    def __init__(
+        self,
+        env: gymnasium.Env[Any, Any],
+        restart_prob: float = 0.5,
+        *,
+        per_cell: int = 64,
+        tilt_bin_deg: float = 10.0,
+        shift_bin_m: float = 0.02,
+        shift_bins: int = 6,
+    ) -> None:
+        super().__init__(env)
+        if not isinstance(env.unwrapped, OccludedGraspEnv):
+            raise ValueError(
+                f"RestartFromVisited needs an occluded-grasp env, got {type(env.unwrapped).__name__}"
+            )
+        if not (0.0 <= restart_prob < 1.0):
+            raise ValueError(f"restart_prob={restart_prob!r} must be in [0, 1)")
+        if per_cell < 1:
+            raise ValueError(f"per_cell={per_cell!r} must be >= 1")
+        if not (tilt_bin_deg > 0 and shift_bin_m > 0 and shift_bins >= 1):
+            raise ValueError(
+                f"tilt_bin_deg={tilt_bin_deg!r}, shift_bin_m={shift_bin_m!r} must be > 0 and "
+                f"shift_bins={shift_bins!r} >= 1"
+            )
+        self.restart_prob = float(restart_prob)
+        self.per_cell = int(per_cell)
+        self.tilt_bin = math.radians(tilt_bin_deg)
+        self.shift_bin = float(shift_bin_m)
+        self.shift_bins = int(shift_bins)
+        self.enabled = True
+        self.restarted = False
+        #: per cell: the archived snapshots, each with the box position its episode began at
+        self.archive: dict[Cell, list[tuple[EpisodeSnapshot, FloatArray]]] = {}
+        self.visits: dict[Cell, int] = {}
+        self._rng = np.random.default_rng(0)
+        self._origin = np.zeros(3)
+
+    # --- cells -------------------------------------------------------------------------------
+
+    def cell(self, object_pose: FloatArray, origin: FloatArray) -> Cell:
+        """The archive cell of a box pose (position, quaternion wxyz) whose episode began at ``origin``."""
+        _, x, y, _ = object_pose[3:7] / np.linalg.norm(object_pose[3:7])
+        up_z = 1.0 - 2.0 * (x * x + y * y)  # the world-z component of the box's z axis
+        tilt = math.acos(max(-1.0, min(1.0, float(up_z))))
+        shift = float(np.linalg.norm(object_pose[:2] - origin[:2]))
+        return int(tilt // self.tilt_bin), min(int(shift // self.shift_bin), self.shift_bins - 1)
+
+    # --- gymnasium -----------------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        if seed is not None:
+            # Its own stream, fixed by the reset seed: the env's stream stays what it would be.
+            self._rng = np.random.default_rng((seed, 0x5EED))
+        start = self._choose_start() if self.enabled and not (options or {}).get("start_from") else None
+        if start is not None:
+            snapshot, origin = start
+            options = {**(options or {}), "start_from": snapshot}
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.restarted = start is not None or bool((options or {}).get("start_from"))
+        self._origin = origin if start is not None else np.array(info["object_pose"][:3], dtype=np.float64)
+        info["restarted"] = np.bool_(self.restarted)
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if not info.get("physics_error", False):
+            self._record(np.asarray(info["object_pose"], dtype=np.float64))
+        info["restarted"] = np.bool_(self.restarted)
+        return obs, reward, terminated, truncated, info
+
+    # --- archive ---------------------------------------------------------------------------------
+
+    def _record(self, object_pose: FloatArray) -> None:
+        cell = self.cell(object_pose, self._origin)
+        if cell == START_CELL:
+            return
+        count = self.visits.get(cell, 0) + 1
+        self.visits[cell] = count
+        env = self.env.unwrapped
+        assert isinstance(env, OccludedGraspEnv)
+        entries = self.archive.setdefault(cell, [])
+        if len(entries) < self.per_cell:
+            entries.append((env.snapshot(), self._origin.copy()))
+        else:
+            slot = int(self._rng.integers(count))
+            if slot < self.per_cell:
+                entries[slot] = (env.snapshot(), self._origin.copy())
+
+    def _choose_start(self) -> tuple[EpisodeSnapshot, FloatArray] | None:
+        if not self.archive or self._rng.random() >= self.restart_prob:
+            return None
+        cells = sorted(self.archive)
+        entries = self.archive[cells[int(self._rng.integers(len(cells)))]]
+        return entries[int(self._rng.integers(len(entries)))]
+
+    # --- checkpoints --------------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        """JSON-able: the archive, the visit counts and the random stream."""
+        return {
+            "rng": self._rng.bit_generator.state,
+            "cells": [
+                {
+                    "cell": list(cell),
+                    "visits": self.visits[cell],
+                    "states": [{"snapshot": s.to_json(), "origin": o.tolist()} for s, o in entries],
+                }
+                for cell, entries in sorted(self.archive.items())
+            ],
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self._rng = np.random.default_rng()
+        self._rng.bit_generator.state = state["rng"]
+        self.archive, self.visits = {}, {}
+        for item in state["cells"]:
+            cell = (int(item["cell"][0]), int(item["cell"][1]))
+            self.visits[cell] = int(item["visits"])
+            self.archive[cell] = [
+                (EpisodeSnapshot.from_json(s["snapshot"]), np.asarray(s["origin"], dtype=np.float64))
+                for s in item["states"]
+            ]
