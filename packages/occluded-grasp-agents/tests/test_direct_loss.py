@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -45,9 +46,11 @@ def _batch(n: int = 32) -> TensorDict:
     )
 
 
-def _loss(clamp: bool, loss_function: str, vmap: bool = False) -> ClampedTargetSACLoss:
+def _loss(
+    clamp: bool, loss_function: str, vmap: bool = False, layer_norm: bool = False
+) -> ClampedTargetSACLoss:
     torch.manual_seed(1)
-    critic = make_critic(SPEC)
+    critic = make_critic(dataclasses.replace(SPEC, critic_layer_norm=layer_norm))
     with torch.no_grad():
         critic.module[-1].bias.fill_(0.5)  # some target Q-values above 0, so the clamp matters
     loss = ClampedTargetSACLoss(
@@ -81,8 +84,13 @@ def _outputs_and_gradients(
 
 @pytest.mark.parametrize("loss_function", ["l2", "smooth_l1"])
 @pytest.mark.parametrize("clamp", [True, False], ids=["clamp", "no-clamp"])
-def test_outputs_and_gradients_equal_sacloss_bit_for_bit(clamp: bool, loss_function: str) -> None:
-    loss = _loss(clamp, loss_function)
+@pytest.mark.parametrize("layer_norm", [False, True], ids=["plain", "layer-norm"])
+def test_outputs_and_gradients_equal_sacloss_bit_for_bit(
+    clamp: bool, loss_function: str, layer_norm: bool
+) -> None:
+    loss = _loss(clamp, loss_function, layer_norm=layer_norm)
+    norms = [m for m in loss.qvalue_network.module if isinstance(m, torch.nn.LayerNorm)]
+    assert len(norms) == (len(SPEC.hidden_sizes) if layer_norm else 0)
     expected, expected_grads = _outputs_and_gradients(loss, loss)
     actual, actual_grads = _outputs_and_gradients(loss, DirectSACLoss(loss))
     for key in LOSS_KEYS:

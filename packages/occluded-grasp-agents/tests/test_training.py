@@ -309,3 +309,14 @@ def test_start_state_curriculum_restarts_episodes_and_resumes_bit_for_bit(tmp_pa
 def test_the_curriculum_needs_one_env_in_the_trainer_process() -> None:
     with pytest.raises(ValueError, match=r"restart_prob=0\.5 needs num_envs=1, got num_envs=2"):
         tiny_config(restart_prob=0.5, num_envs=2).validate()
+
+
+def test_layer_norm_critics_train_and_load_with_their_checkpoint(tmp_path: Path) -> None:
+    train(tmp_path / "run", total_steps=160, critic_layer_norm=True, vmap_critics=False, direct_loss=True)
+    policy = load_policy(tmp_path / "run" / "policy")
+    assert policy.manifest["network"]["critic_layer_norm"] is True
+    assert sum(isinstance(m, torch.nn.LayerNorm) for m in policy.critics[0].modules()) == 2
+    env = gymnasium.make("OccludedGrasp-Ground-v1")
+    obs, _ = env.reset(seed=0)
+    action = policy.act(obs)
+    assert np.isfinite(policy.q_value(obs, action))

@@ -36,6 +36,10 @@ class TrainConfig:
     updates_per_step: float = _f(1.0, "gradient updates per env step (the UTD ratio)")
     batch_size: int = _f(256, "transitions per gradient update")
     hidden_sizes: list[int] = _f([256, 256], "hidden layer widths of actor and critics")
+    critic_layer_norm: bool = _f(
+        False,
+        "LayerNorm after each hidden layer of the critics (as in RLPD): steadier at many updates per step",
+    )
     actor_lr: float = _f(1e-3, "Adam learning rate of the actor")
     critic_lr: float = _f(5e-4, "Adam learning rate of each critic")
     alpha_lr: float = _f(1e-3, "Adam learning rate of the entropy temperature")

@@ -111,23 +111,28 @@ class DirectSACLoss:
         The loop, the per-critic concatenation and the unbinding of the stacked parameters are
         those of TorchRL's pseudo-vmap, so the gradients accumulate in the same order.
         """
-        layers = []
+        layers: list[tuple[nn.Module, Sequence[Tensor], Sequence[Tensor]] | nn.Module] = []
         for name, module in self._critic_layers:
-            if isinstance(module, nn.Linear):
+            if isinstance(module, (nn.Linear, nn.LayerNorm)):
                 weight, bias = params.get(("module", name, "weight")), params.get(("module", name, "bias"))
                 if detach:
                     weight, bias = weight.detach(), bias.detach()
-                layers.append((weight.unbind(0), bias.unbind(0)))
+                layers.append((module, weight.unbind(0), bias.unbind(0)))
             else:
                 layers.append(module)
         outputs = []
         for index in range(self.loss.num_qvalue_nets):
             x = torch.cat(list(inputs), -1)
             for layer in layers:
-                if isinstance(layer, tuple):
-                    x = functional.linear(x, layer[0][index], layer[1][index])
-                else:
+                if not isinstance(layer, tuple):
                     x = layer(x)
+                elif isinstance(layer[0], nn.LayerNorm):
+                    norm = layer[0]
+                    x = functional.layer_norm(
+                        x, norm.normalized_shape, layer[1][index], layer[2][index], norm.eps
+                    )
+                else:
+                    x = functional.linear(x, layer[1][index], layer[2][index])
             outputs.append(x)
         return torch.stack(outputs, 0)
 
@@ -150,8 +155,8 @@ def _unsupported(loss: ClampedTargetSACLoss) -> list[str]:
         problems.append(f"actor distribution {getattr(distribution, '__name__', distribution)}")
     if not isinstance(loss.value_estimator, TD0Estimator) or loss.value_estimator.average_rewards:
         problems.append(f"value estimator {type(loss.value_estimator).__name__}")
-    allowed = (nn.Linear, nn.ReLU, nn.Tanh, nn.ELU)
+    allowed = (nn.Linear, nn.LayerNorm, nn.ReLU, nn.Tanh, nn.ELU)
     critic = loss.qvalue_network.module
     if not isinstance(critic, nn.Sequential) or not all(isinstance(m, allowed) for m in critic):
-        problems.append(f"critic {type(critic).__name__} (needs Linear layers and activations)")
+        problems.append(f"critic {type(critic).__name__} (needs Linear, LayerNorm and activation layers)")
     return problems

@@ -23,9 +23,14 @@ class NetworkSpec:
     goal_dim: int
     action_dim: int
     hidden_sizes: tuple[int, ...]
+    #: LayerNorm after each hidden layer of the critics (as in RLPD, Ball et al. 2023)
+    critic_layer_norm: bool = False
 
     def to_json(self) -> dict[str, object]:
-        return {**asdict(self), "hidden_sizes": list(self.hidden_sizes)}
+        values = {**asdict(self), "hidden_sizes": list(self.hidden_sizes)}
+        if not self.critic_layer_norm:
+            del values["critic_layer_norm"]  # the manifests of plain critics stay as they were
+        return values
 
     @classmethod
     def from_json(cls, values: dict[str, object]) -> NetworkSpec:
@@ -34,6 +39,7 @@ class NetworkSpec:
             goal_dim=int(values["goal_dim"]),  # type: ignore[call-overload]
             action_dim=int(values["action_dim"]),  # type: ignore[call-overload]
             hidden_sizes=tuple(int(h) for h in values["hidden_sizes"]),  # type: ignore[attr-defined]
+            critic_layer_norm=bool(values.get("critic_layer_norm", False)),
         )
 
 
@@ -65,11 +71,23 @@ def make_actor(spec: NetworkSpec) -> ProbabilisticActor:
 
 
 def make_critic(spec: NetworkSpec) -> ValueOperator:
-    """Q(o, g, a): one MLP; SACLoss makes the twin (and the targets) from its parameters."""
+    """Q(o, g, a): one MLP; SACLoss makes the twin (and the targets) from its parameters.
+
+    With ``critic_layer_norm`` each hidden layer is Linear → LayerNorm → ReLU: normalised
+    features bound how far the critics can extrapolate, which keeps many updates per env step
+    stable (RLPD).
+    """
+    norm: dict[str, object] = {}
+    if spec.critic_layer_norm:
+        norm = {
+            "norm_class": nn.LayerNorm,
+            "norm_kwargs": [{"normalized_shape": h} for h in spec.hidden_sizes],
+        }
     net = MLP(
         in_features=spec.observation_dim + spec.goal_dim + spec.action_dim,
         out_features=1,
         num_cells=list(spec.hidden_sizes),
         activation_class=nn.ReLU,
+        **norm,
     )
     return ValueOperator(net, in_keys=[*OBSERVATION_KEYS, "action"])

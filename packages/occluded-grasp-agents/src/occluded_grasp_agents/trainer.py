@@ -108,6 +108,7 @@ class Trainer:
             goal_dim=int(probe.observation_space["desired_goal"].shape[0]),  # type: ignore[index]
             action_dim=int(probe.action_space.shape[0]),  # type: ignore[index]
             hidden_sizes=tuple(config.hidden_sizes),
+            critic_layer_norm=config.critic_layer_norm,
         )
         base_ranges = unwrapped.randomization
         probe.close()
