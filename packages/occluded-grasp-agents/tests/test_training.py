@@ -320,3 +320,23 @@ def test_layer_norm_critics_train_and_load_with_their_checkpoint(tmp_path: Path)
     obs, _ = env.reset(seed=0)
     action = policy.act(obs)
     assert np.isfinite(policy.q_value(obs, action))
+
+
+def test_the_averaged_actor_is_what_checkpoints_hold_and_it_resumes_exactly(tmp_path: Path) -> None:
+    full = train(tmp_path / "full", total_steps=240, actor_ema=0.9)
+    train(tmp_path / "split", total_steps=120, actor_ema=0.9)
+    train(tmp_path / "split", resume=True, total_steps=240, actor_ema=0.9)
+    saved = load_file(str(tmp_path / "full" / "policy" / "actor.safetensors"))
+    averaged = full.averaged_actor.module.state_dict()
+    live = full.actor.state_dict()
+    assert saved.keys() == averaged.keys()
+    assert all(torch.equal(saved[k], averaged[k]) for k in saved)
+    assert any(not torch.equal(saved[k], live[k]) for k in saved)  # the average, not the live actor
+    assert int(full.averaged_actor.n_averaged) == full.progress.updates
+    resumed = load_file(str(tmp_path / "split" / "policy" / "actor.safetensors"))
+    assert all(torch.equal(saved[k], resumed[k]) for k in saved)
+
+
+def test_bad_averaging_decay_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"actor_ema=1.0 must be in \[0, 1\)"):
+        tiny_config(actor_ema=1.0).validate()

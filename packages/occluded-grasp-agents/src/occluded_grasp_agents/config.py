@@ -66,6 +66,11 @@ class TrainConfig:
         "draw the minibatches of all updates after a collection in one buffer call: the same "
         "distribution, less sampling time per update on CPU, another random stream than per-update draws",
     )
+    actor_ema: float = _f(
+        0.0,
+        "decay per update of an exponential moving average of the actor (torch's AveragedModel) "
+        "that evaluations, checkpoints and so the shipped policy use; 0: the live actor",
+    )
     clamp_target_q: bool = _f(True, "clamp the target min-Q at <= 0 (valid because rewards are <= 0)")
     her_ratio: float = _f(0.6, "fraction of each batch relabelled with a future achieved goal")
     warmup_steps: int = _f(1000, "env steps collected before the first update")
@@ -120,6 +125,7 @@ class TrainConfig:
                 self.loss_function in ("l2", "l1", "smooth_l1"),
                 f"loss_function={self.loss_function!r}; allowed: ['l2', 'l1', 'smooth_l1']",
             ),
+            (0.0 <= self.actor_ema < 1.0, f"actor_ema={self.actor_ema} must be in [0, 1)"),
             (0.0 <= self.her_ratio <= 1.0, f"her_ratio={self.her_ratio} must be in [0, 1]"),
             (self.warmup_steps >= 0, f"warmup_steps={self.warmup_steps} must be >= 0"),
             (

@@ -20,6 +20,7 @@ import gymnasium
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
+from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import SoftUpdate, ValueEstimators, group_optimizers
@@ -137,6 +138,13 @@ class Trainer:
             DirectSACLoss(self.loss) if config.direct_loss else self.loss
         )
         self.target_update = SoftUpdate(self.loss, tau=config.tau)
+        #: What evaluations and checkpoints run: an average of the actor over recent updates
+        #: (steadier than the live actor, whose deterministic policy can swing between updates).
+        self.averaged_actor = (
+            AveragedModel(self.actor, multi_avg_fn=get_ema_multi_avg_fn(config.actor_ema), use_buffers=True)
+            if config.actor_ema > 0
+            else None
+        )
         # One optimizer over three parameter groups, each with its own learning rate.
         self.optimizer = group_optimizers(
             torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr),
@@ -156,6 +164,7 @@ class Trainer:
             self.adr,
             Progress(next_eval=config.eval_interval or config.total_steps),
             self.curriculum,
+            self.averaged_actor,
         )
         self.rounds = Rounds(self.adr, self.progress) if self.adr is not None else None
         self.batch_frames = MAX_EPISODE_STEPS * config.num_envs
@@ -303,19 +312,26 @@ class Trainer:
         torch.autograd.backward(total)
         self.optimizer.step()
         self.target_update.step()
+        if self.averaged_actor is not None:
+            self.averaged_actor.update_parameters(self.actor)
         self.progress.updates += 1
         keys = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")
         return {key: float(td[key].detach()) for key in keys}
 
     # --- evaluation ---------------------------------------------------------------------------
 
+    @property
+    def policy_actor(self) -> torch.nn.Module:
+        """The actor that evaluations and checkpoints use (the averaged one with ``actor_ema``)."""
+        return self.averaged_actor.module if self.averaged_actor is not None else self.actor
+
     def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        """The current actor, deterministic, on one Gymnasium observation."""
+        """The evaluated actor, deterministic, on one Gymnasium observation."""
         td = TensorDict(
             {k: torch.as_tensor(observation[k], dtype=torch.float32) for k in ("observation", "desired_goal")}
         )
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-            action: np.ndarray = self.actor(td)["action"].numpy().astype(np.float64)
+            action: np.ndarray = self.policy_actor(td)["action"].numpy().astype(np.float64)
         return action
 
     def _evaluate(self) -> None:
@@ -403,7 +419,7 @@ class Trainer:
         p, cfg = self.progress, self.config
         save_policy_checkpoint(
             folder,
-            actor=self.actor,
+            actor=self.policy_actor,
             critic_params=self.critic_params(),
             spec=self.spec,
             env_id=cfg.env_id,

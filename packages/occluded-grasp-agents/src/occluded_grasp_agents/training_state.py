@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from torch.optim.swa_utils import AveragedModel
 from torchrl.data import ReplayBuffer
 from torchrl.objectives import LossModule
 
@@ -35,6 +36,7 @@ STATE_DIR = "state"
 LOG_DIR = "logs"
 STATE_FILE = "trainer.json"
 CURRICULUM_FILE = "start_states.json"
+AVERAGED_ACTOR_FILE = "averaged_actor.safetensors"
 #: The optimizer's name in ``trainer.json``. Checkpoints written before the three Adam optimizers
 #: were grouped into one name them ``actor``, ``critic`` and ``alpha``; both load.
 OPTIMIZER = "optimizer"
@@ -70,6 +72,8 @@ class TrainingState:
     progress: Progress
     #: the start-state curriculum's archive (``--restart-prob``), if the run has one
     curriculum: RestartFromVisited | None = None
+    #: the averaged actor (``actor_ema``), if the run has one
+    averaged_actor: AveragedModel | None = None
 
     def save(self, folder: Path) -> None:
         """Write ``folder`` atomically (beside it, then renamed)."""
@@ -83,6 +87,8 @@ class TrainingState:
         self.buffer.dumps(str(folder / "buffer"))
         if self.curriculum is not None:
             write_json(folder / CURRICULUM_FILE, self.curriculum.state_dict())
+        if self.averaged_actor is not None:
+            save_tensors(folder / AVERAGED_ACTOR_FILE, self.averaged_actor.state_dict())
         write_json(
             folder / STATE_FILE,
             {
@@ -127,6 +133,8 @@ class TrainingState:
         if not same_adr:
             self.progress.trial = None
         torch.set_rng_state(load_tensors(folder / "rng.safetensors")["torch"])
+        if self.averaged_actor is not None:
+            self.averaged_actor.load_state_dict(load_tensors(folder / AVERAGED_ACTOR_FILE))
         if self.curriculum is not None:
             if not (folder / CURRICULUM_FILE).is_file():
                 raise FileNotFoundError(
