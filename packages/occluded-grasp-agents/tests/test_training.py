@@ -272,7 +272,7 @@ def test_target_entropy_is_set_per_action_dimension(tmp_path: Path) -> None:
     }
     assert float(runs[-1.0].loss.target_entropy) == -6.0
     assert float(runs[0.69].loss.target_entropy) == pytest.approx(6 * 0.69)
-    alphas = {per_dim: float(trainer.loss.log_alpha.exp()) for per_dim, trainer in runs.items()}
+    alphas = {per_dim: float(trainer.loss.log_alpha.detach().exp()) for per_dim, trainer in runs.items()}
     assert alphas[0.69] > 1.0 > alphas[-1.0]
 
 

@@ -76,7 +76,9 @@ def make_training_env(
 def curriculum_of(env: EnvBase) -> RestartFromVisited | None:
     """The start-state curriculum inside a training env made here, if it has one."""
     base = env.base_env if isinstance(env, TransformedEnv) else env
-    inner = getattr(base, "_env", None)
+    if not isinstance(base, GymWrapper):  # e.g. a ParallelEnv, whose envs live in its workers
+        return None
+    inner = base._env
     return inner if isinstance(inner, RestartFromVisited) else None
 
 
