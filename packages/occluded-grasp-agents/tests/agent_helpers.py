@@ -66,7 +66,7 @@ def pushed_box_archive(env_id: str = "OccludedGrasp-None-v1") -> dict[str, Any]:
     from occluded_grasp_env.curriculum import RestartFromVisited
     from occluded_grasp_env.scripted import move_towards
 
-    env = RestartFromVisited(gymnasium.make(env_id), 0.5)
+    env = RestartFromVisited(gymnasium.make(env_id), 0.5, shift_bins=6)
     obs, info = env.reset(seed=0)
     start = np.array(info["object_pose"][:3])
     for k in range(20):

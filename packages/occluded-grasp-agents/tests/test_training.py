@@ -280,7 +280,10 @@ def _curriculum_run(out: Path, total_steps: int, archive: dict[str, Any] | None,
     from occluded_grasp_agents.trainer import Trainer
 
     trainer = Trainer(
-        tiny_config(env_id="OccludedGrasp-None-v1", restart_prob=0.5, total_steps=total_steps), out
+        tiny_config(
+            env_id="OccludedGrasp-None-v1", restart_prob=0.5, restart_shift_bins=6, total_steps=total_steps
+        ),
+        out,
     )
     if archive is not None:
         trainer.curriculum.load_state_dict(archive)  # type: ignore[union-attr]

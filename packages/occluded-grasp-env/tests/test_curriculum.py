@@ -78,7 +78,7 @@ def test_a_bad_start_is_refused_by_name() -> None:
 
 
 def test_the_archive_holds_the_cells_an_episode_reached_but_not_the_start() -> None:
-    env = RestartFromVisited(make("OccludedGrasp-None-v1"), 0.5)
+    env = RestartFromVisited(make("OccludedGrasp-None-v1"), 0.5, shift_bins=6)
     obs, info = env.reset(seed=0)
     assert not info["restarted"] and env.archive == {}
     push_box(env, obs, info)
@@ -89,7 +89,7 @@ def test_the_archive_holds_the_cells_an_episode_reached_but_not_the_start() -> N
 
 
 def test_restarts_start_from_archived_states_at_about_the_asked_rate() -> None:
-    env = RestartFromVisited(make("OccludedGrasp-None-v1"), 0.5)
+    env = RestartFromVisited(make("OccludedGrasp-None-v1"), 0.5, shift_bins=6)
     obs, info = env.reset(seed=0)
     origin = np.array(info["object_pose"][:3])
     push_box(env, obs, info)
@@ -108,7 +108,7 @@ def test_restarts_start_from_archived_states_at_about_the_asked_rate() -> None:
 
 
 def test_the_restart_choice_is_fixed_by_the_reset_seed_and_the_saved_state() -> None:
-    env = RestartFromVisited(make("OccludedGrasp-None-v1"), 0.5)
+    env = RestartFromVisited(make("OccludedGrasp-None-v1"), 0.5, shift_bins=6)
     obs, info = env.reset(seed=0)
     push_box(env, obs, info)
     saved = json.loads(json.dumps(env.state_dict()))
@@ -122,7 +122,7 @@ def test_the_restart_choice_is_fixed_by_the_reset_seed_and_the_saved_state() -> 
         return out
 
     first = starts(env)
-    other = RestartFromVisited(make("OccludedGrasp-None-v1"), 0.5)
+    other = RestartFromVisited(make("OccludedGrasp-None-v1"), 0.5, shift_bins=6)
     other.load_state_dict(saved)
     assert starts(other) == first
     assert any(s is not None for s in first) and any(s is None for s in first)
@@ -145,3 +145,21 @@ def test_bad_curriculum_settings_are_refused(kwargs: dict[str, Any], message: st
 def test_the_curriculum_needs_an_occluded_grasp_env() -> None:
     with pytest.raises(ValueError, match="needs an occluded-grasp env, got"):
         RestartFromVisited(gymnasium.make("CartPole-v1"))
+
+
+def test_cells_are_tilt_bins_by_default_and_flipped_boxes_are_left_out() -> None:
+    env = RestartFromVisited(make("OccludedGrasp-Ground-v1"))
+    origin = np.zeros(3)
+
+    def pose(tilt_deg: float, shift: float = 0.0) -> np.ndarray:
+        half = np.radians(tilt_deg) / 2
+        return np.array([shift, 0.0, 0.1, np.cos(half), 0.0, np.sin(half), 0.0])
+
+    assert env.cell(pose(5.0, shift=0.15), origin) == START_CELL  # shift ignored
+    assert env.cell(pose(45.0), origin) == (4, 0)
+    assert env.cell(pose(90.0 - 1e-6), origin) == (8, 0)
+    assert env.cell(pose(120.0), origin) is None
+    shifted = RestartFromVisited(make("OccludedGrasp-Ground-v1"), shift_bins=3, max_tilt_deg=180.0)
+    assert shifted.cell(pose(5.0, shift=0.03), origin) == (0, 1)
+    assert shifted.cell(pose(5.0, shift=0.5), origin) == (0, 2)  # the last bin is open-ended
+    assert shifted.cell(pose(125.0), origin) == (12, 0)

@@ -90,6 +90,10 @@ class TrainConfig:
         "(a start-state curriculum over box tilt and shift; evaluation always starts fresh; needs "
         "--num-envs 1)",
     )
+    restart_shift_bins: int = _f(
+        1, "start-state cells: 2 cm bins of the box's shift from its start (1: tilt only, in 10° bins)"
+    )
+    restart_max_tilt_deg: float = _f(90.0, "start-state archive: leave out boxes tipped past this (°)")
     num_envs: int = _f(1, "parallel envs (a ParallelEnv of worker processes when > 1)")
     seed: int = _f(0, "seed of torch, the envs and ADR")
     eval_interval: int = _f(4000, "env steps between deterministic evaluations (0: only at the end)")
@@ -139,6 +143,11 @@ class TrainConfig:
             (self.buffer_size >= self.batch_size, f"buffer_size={self.buffer_size} must be >= batch_size"),
             (self.num_envs >= 1, f"num_envs={self.num_envs} must be >= 1"),
             (0.0 <= self.restart_prob < 1.0, f"restart_prob={self.restart_prob} must be in [0, 1)"),
+            (self.restart_shift_bins >= 1, f"restart_shift_bins={self.restart_shift_bins} must be >= 1"),
+            (
+                0.0 < self.restart_max_tilt_deg <= 180.0,
+                f"restart_max_tilt_deg={self.restart_max_tilt_deg} must be in (0, 180]",
+            ),
             (
                 self.restart_prob == 0.0 or self.num_envs == 1,
                 f"restart_prob={self.restart_prob} needs num_envs=1, got num_envs={self.num_envs}",

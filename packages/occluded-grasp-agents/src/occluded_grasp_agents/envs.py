@@ -25,14 +25,16 @@ logging.getLogger("torchrl").setLevel(logging.WARNING)
 TRAINING_INFO_KEYS = ("is_success", *GEOMETRY_KEYS)
 
 
-def make_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any], restart_prob: float = 0.0) -> TransformedEnv:
+def make_torchrl_env(
+    env_id: str, env_kwargs: Mapping[str, Any], restart: Mapping[str, Any] | None = None
+) -> TransformedEnv:
     """``GymEnv`` with the info entries training needs as tensordict keys, in float32.
 
-    ``restart_prob > 0`` wraps the env in the start-state curriculum (``RestartFromVisited``).
+    ``restart`` (``RestartFromVisited``'s arguments) wraps the env in the start-state curriculum.
     """
     base: GymWrapper
-    if restart_prob > 0:
-        base = GymWrapper(RestartFromVisited(gymnasium.make(env_id, **dict(env_kwargs)), restart_prob))
+    if restart:
+        base = GymWrapper(RestartFromVisited(gymnasium.make(env_id, **dict(env_kwargs)), **restart))
     else:
         base = GymEnv(env_id, **dict(env_kwargs))
     # Explicit specs: without them TorchRL infers shapes from a dummy rollout, which its
@@ -60,16 +62,16 @@ class _EnvFactory:
 
 
 def make_training_env(
-    env_id: str, env_kwargs: Mapping[str, Any], num_envs: int, restart_prob: float = 0.0
+    env_id: str, env_kwargs: Mapping[str, Any], num_envs: int, restart: Mapping[str, Any] | None = None
 ) -> EnvBase:
     """One env in this process, or ``num_envs`` in worker processes (``ParallelEnv``).
 
     The start-state curriculum needs the env in this process (the trainer checkpoints its archive).
     """
     if num_envs == 1:
-        return make_torchrl_env(env_id, env_kwargs, restart_prob)
-    if restart_prob > 0:
-        raise ValueError(f"restart_prob={restart_prob} needs num_envs=1, got num_envs={num_envs}")
+        return make_torchrl_env(env_id, env_kwargs, restart)
+    if restart:
+        raise ValueError(f"the start-state curriculum needs num_envs=1, got num_envs={num_envs}")
     return ParallelEnv(num_envs, _EnvFactory(env_id, env_kwargs), mp_start_method="spawn")
 
 

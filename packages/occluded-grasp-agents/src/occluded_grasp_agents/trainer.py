@@ -116,7 +116,16 @@ class Trainer:
         self.adr = (
             None if config.adr == "none" else ADR(load_adr_config(config.adr), base_ranges, seed=config.seed)
         )
-        self.env = make_training_env(config.env_id, config.env_kwargs, config.num_envs, config.restart_prob)
+        restart = (
+            {
+                "restart_prob": config.restart_prob,
+                "shift_bins": config.restart_shift_bins,
+                "max_tilt_deg": config.restart_max_tilt_deg,
+            }
+            if config.restart_prob > 0
+            else None
+        )
+        self.env = make_training_env(config.env_id, config.env_kwargs, config.num_envs, restart)
         self.curriculum = curriculum_of(self.env)
 
         # --- model and loss ----------------------------------------------------------------
@@ -141,7 +150,11 @@ class Trainer:
         #: What evaluations and checkpoints run: an average of the actor over recent updates
         #: (steadier than the live actor, whose deterministic policy can swing between updates).
         self.averaged_actor = (
-            AveragedModel(self.actor, multi_avg_fn=get_ema_multi_avg_fn(config.actor_ema), use_buffers=True)
+            AveragedModel(
+                self.actor,
+                multi_avg_fn=get_ema_multi_avg_fn(config.actor_ema),  # type: ignore[no-untyped-call]
+                use_buffers=True,
+            )
             if config.actor_ema > 0
             else None
         )

@@ -8,11 +8,16 @@ those states as much practice as the start state, without demonstrations: every 
 one the env's physics produced under the learner's actions.
 
 States are archived by *cell*: the box's tilt (the angle between its z axis and the world's, in
-``tilt_bin_deg`` bins) and how far it moved horizontally from where its episode began (in
-``shift_bin_m`` bins, the last bin open-ended). A restart picks a cell uniformly among those
-visited other than the start cell, so rarely reached states are restarted from as often as
-common ones, then one of the cell's states. Each cell keeps at most ``per_cell`` states
-(reservoir sampling, so a cell's states are a uniform sample of its visits).
+``tilt_bin_deg`` bins) and, with ``shift_bins > 1``, how far it moved horizontally from where its
+episode began (in ``shift_bin_m`` bins, the last bin open-ended). States with the box tipped past
+``max_tilt_deg`` are not archived. A restart picks a cell uniformly among those visited other
+than the start cell, so rarely reached states are restarted from as often as common ones, then
+one of the cell's states. Each cell keeps at most ``per_cell`` states (reservoir sampling, so a
+cell's states are a uniform sample of its visits).
+
+The defaults (tilt only, up to 90°) come from a screen on the Ground task: with shift cells and
+no tilt limit an early learner's archive filled with boxes shoved 10 cm away or flipped over
+(108 cells after 20k steps), and half the training episodes started from them.
 
 Evaluation never uses this wrapper: it measures the task from its real start.
 """
@@ -51,7 +56,8 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
         per_cell: int = 64,
         tilt_bin_deg: float = 10.0,
         shift_bin_m: float = 0.02,
-        shift_bins: int = 6,
+        shift_bins: int = 1,
+        max_tilt_deg: float = 90.0,
     ) -> None:
         super().__init__(env)
         if not isinstance(env.unwrapped, OccludedGraspEnv):
@@ -67,11 +73,14 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
                 f"tilt_bin_deg={tilt_bin_deg!r}, shift_bin_m={shift_bin_m!r} must be > 0 and "
                 f"shift_bins={shift_bins!r} >= 1"
             )
+        if not (0.0 < max_tilt_deg <= 180.0):
+            raise ValueError(f"max_tilt_deg={max_tilt_deg!r} must be in (0, 180]")
         self.restart_prob = float(restart_prob)
         self.per_cell = int(per_cell)
         self.tilt_bin = math.radians(tilt_bin_deg)
         self.shift_bin = float(shift_bin_m)
         self.shift_bins = int(shift_bins)
+        self.max_tilt = math.radians(max_tilt_deg)
         self.enabled = True
         self.restarted = False
         #: per cell: the archived snapshots, each with the box position its episode began at
@@ -82,11 +91,12 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
 
     # --- cells -------------------------------------------------------------------------------
 
-    def cell(self, object_pose: FloatArray, origin: FloatArray) -> Cell:
-        """The archive cell of a box pose (position, quaternion wxyz) whose episode began at ``origin``."""
-        _, x, y, _ = object_pose[3:7] / np.linalg.norm(object_pose[3:7])
-        up_z = 1.0 - 2.0 * (x * x + y * y)  # the world-z component of the box's z axis
-        tilt = math.acos(max(-1.0, min(1.0, float(up_z))))
+    def cell(self, object_pose: FloatArray, origin: FloatArray) -> Cell | None:
+        """The archive cell of a box pose (position, quaternion wxyz) whose episode began at
+        ``origin``; None for a box tipped past ``max_tilt_deg``."""
+        tilt = box_tilt(object_pose)
+        if tilt > self.max_tilt:
+            return None
         shift = float(np.linalg.norm(object_pose[:2] - origin[:2]))
         return int(tilt // self.tilt_bin), min(int(shift // self.shift_bin), self.shift_bins - 1)
 
@@ -119,7 +129,7 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
 
     def _record(self, object_pose: FloatArray) -> None:
         cell = self.cell(object_pose, self._origin)
-        if cell == START_CELL:
+        if cell is None or cell == START_CELL:
             return
         count = self.visits.get(cell, 0) + 1
         self.visits[cell] = count
@@ -167,3 +177,10 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
                 (EpisodeSnapshot.from_json(s["snapshot"]), np.asarray(s["origin"], dtype=np.float64))
                 for s in item["states"]
             ]
+
+
+def box_tilt(object_pose: FloatArray) -> float:
+    """The angle (rad) between the box's z axis and the world's, from its pose (quaternion wxyz)."""
+    _, x, y, _ = object_pose[3:7] / np.linalg.norm(object_pose[3:7])
+    up_z = 1.0 - 2.0 * (x * x + y * y)  # the world-z component of the box's z axis
+    return math.acos(max(-1.0, min(1.0, float(up_z))))
