@@ -78,7 +78,7 @@ def test_a_two_seed_sweep_summarises_and_resumes_without_repeating_runs(
     assert "--seed {seed}" in summary["command"] and summary["command"].startswith("occluded-grasp-train ")
     assert [s["seed"] for s in summary["seeds"]] == [0, 1]
     assert all(s["evaluations"] == 2 for s in summary["seeds"])  # at 40 and 80 steps
-    assert summary["runs"] == 2 and 0 <= summary["reached_90"] <= 2
+    assert summary["runs"] == 2 and 0 <= summary["reached_90"] <= 2 and summary["complete"] is True
     assert {"cpu", "cores"} <= set(summary["machine"])
     assert (out / "curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     logs = {seed: (out / f"seed-{seed}" / "train.log").read_text() for seed in (0, 1)}
@@ -97,6 +97,15 @@ def test_a_two_seed_sweep_summarises_and_resumes_without_repeating_runs(
     history = json.loads((out / "seed-0" / "history.json").read_text())
     assert [row["env_steps"] for row in history] == [40, 80, 120]  # continued, not started again
     assert json.loads((out / "summary.json").read_text())["total_steps"] == 120
+
+    # Report only, for a budget not reached yet: nothing trains, the summary says it is partial.
+    logs = {seed: (out / f"seed-{seed}" / "train.log").read_text() for seed in (0, 1)}
+    args = ["--out", str(out), "--seeds", "0-1", "--report-only", "--", "--total-steps", "400", *TINY]
+    assert sweep_main(args) == 0
+    partial = json.loads((out / "summary.json").read_text())
+    assert partial["complete"] is False and partial["total_steps"] == 400
+    assert [s["last_eval_steps"] for s in partial["seeds"]] == [120, 80]
+    assert {seed: (out / f"seed-{seed}" / "train.log").read_text() for seed in (0, 1)} == logs
 
 
 def test_a_failing_run_fails_the_sweep_and_names_it(

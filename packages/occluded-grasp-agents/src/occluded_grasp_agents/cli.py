@@ -227,13 +227,18 @@ def sweep_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True, help="sweep folder: OUT/seed-<s>/ per run")
     parser.add_argument("--seeds", default="0-4", help="seeds, e.g. 0-4 or 0,2,7")
     parser.add_argument("--parallel", type=int, default=1, help="runs at a time (local processes)")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="train nothing: summarise the runs as their last checkpoints left them (a sweep stopped early)",
+    )
     parser.add_argument("train_args", nargs=argparse.REMAINDER, help="-- then occluded-grasp-train options")
     args = parser.parse_args(argv)
     train_args = args.train_args[1:] if args.train_args[:1] == ["--"] else args.train_args
     _environment()
     try:
         seeds = parse_seeds(args.seeds)
-        summary = run_sweep(args.out, seeds, train_args, parallel=args.parallel)
+        summary = run_sweep(args.out, seeds, train_args, parallel=args.parallel, train=not args.report_only)
     except (ValueError, ImportError) as err:
         parser.error(str(err))
     except RuntimeError as err:

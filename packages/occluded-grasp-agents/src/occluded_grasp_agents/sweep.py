@@ -106,6 +106,8 @@ class SeedResult:
     min_after_90: float | None
     final_success: float | None
     evaluations: int
+    #: env steps of the last evaluation (below the budget for a run stopped early)
+    last_eval_steps: int | None = None
 
 
 def seed_result(seed: int, history: Sequence[dict[str, Any]], threshold: float = 0.9) -> SeedResult:
@@ -119,6 +121,7 @@ def seed_result(seed: int, history: Sequence[dict[str, Any]], threshold: float =
         min_after_90=min(later) if later else None,
         final_success=history[-1]["success_rate"] if history else None,
         evaluations=len(history),
+        last_eval_steps=int(history[-1]["env_steps"]) if history else None,
     )
 
 
@@ -222,9 +225,14 @@ def run_sweep(
     train_args: Sequence[str],
     *,
     parallel: int = 1,
+    train: bool = True,
     log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
-    """Run (or resume) every seed's training, then write the summary and the plot."""
+    """Run (or resume) every seed's training, then write the summary and the plot.
+
+    ``train=False`` only summarises the runs as their last checkpoints left them (a sweep stopped
+    early); ``summary.json`` then says so (``complete``) and each seed's ``last_eval_steps``.
+    """
     if parallel < 1:
         raise ValueError(f"--parallel {parallel}: must be >= 1")
     check_train_args(train_args)
@@ -245,13 +253,15 @@ def run_sweep(
         log(f"seed {seed}: {outcome}")
         return code
 
-    with ThreadPoolExecutor(max_workers=parallel) as pool:
-        codes = dict(zip(seeds, pool.map(one, seeds), strict=True))
-    failed = [seed for seed, code in codes.items() if code != 0]
-    if failed:
-        raise RuntimeError(f"seeds {failed} failed; their train.log says why (rerun the sweep to resume)")
+    if train:
+        with ThreadPoolExecutor(max_workers=parallel) as pool:
+            codes = dict(zip(seeds, pool.map(one, seeds), strict=True))
+        failed = [seed for seed, code in codes.items() if code != 0]
+        if failed:
+            raise RuntimeError(f"seeds {failed} failed; their train.log says why (rerun the sweep to resume)")
     rows = histories(out, seeds)
     summary = summarize_sweep(out, train_args, rows)
+    summary["complete"] = all(is_finished(run_folder(out, seed), total_steps) for seed in seeds)
     write_json(out / SUMMARY_FILE, summary)
     plot_sweep(out, rows)
     return summary
