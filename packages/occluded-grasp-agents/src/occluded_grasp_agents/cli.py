@@ -15,7 +15,6 @@ from occluded_grasp_agents.config import (
     RUNTIME_SETTINGS,
     TrainConfig,
     add_config_arguments,
-    config_from_args,
     explicit_fields,
     load_json,
 )
@@ -24,6 +23,7 @@ from occluded_grasp_agents.goal_sweep import check_goals, check_labels, plot_swe
 from occluded_grasp_agents.io import read_json, write_json
 from occluded_grasp_agents.plot import plot_runs
 from occluded_grasp_agents.policy import LoadedPolicy, load_policy
+from occluded_grasp_agents.recipes import config_from_argv, describe_recipes
 from occluded_grasp_agents.sweep import parse_seeds, run_sweep
 from occluded_grasp_agents.trainer import Trainer, describe
 from occluded_grasp_env import CAMERAS
@@ -33,12 +33,19 @@ def _environment() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Defaults in the help, and the recipe list in the epilog kept one per line."""
+
+
 def train_parser() -> argparse.ArgumentParser:
     """``occluded-grasp-train``'s options: one per ``TrainConfig`` field, plus the run folder."""
     parser = argparse.ArgumentParser(
         prog="occluded-grasp-train",
-        description="Train a SAC + HER (+ ADR) policy on an occluded-grasp env, resumably.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description="Train a SAC + HER (+ ADR) policy on an occluded-grasp env, resumably. Without "
+        "--recipe the env's task picks one (listed below); the defaults shown are TrainConfig's, "
+        "which a recipe replaces, and every flag given overrides both.",
+        epilog=describe_recipes(),
+        formatter_class=_HelpFormatter,
     )
     parser.add_argument("--out", type=Path, help="run folder (config, logs, state/, policy/)")
     parser.add_argument(
@@ -78,7 +85,11 @@ def train_main(argv: list[str] | None = None) -> int:
             parser.error("--out DIR is required (or --resume DIR)")
         if (args.out / "state").exists():
             parser.error(f"--out {args.out} already holds a run; use --resume {args.out} or another folder")
-        config, out = config_from_args(args), args.out
+        try:
+            config = config_from_argv(argv if argv is not None else sys.argv[1:], others=True)
+        except ValueError as err:
+            parser.error(str(err))
+        out = args.out
         if config.warm_start and not (Path(config.warm_start) / "state" / "trainer.json").is_file():
             parser.error(f"--warm-start {config.warm_start}: no training state there (not a run folder)")
     try:

@@ -31,6 +31,11 @@ class TrainConfig:
     """Everything a training run needs; saved as ``config.json`` in the run folder."""
 
     env_id: str = _f("OccludedGrasp-Ground-v1", "Gymnasium id of the task")
+    recipe: str = _f(
+        "",
+        "named recipe whose settings replace these defaults (see recipes.py; empty: the task's); "
+        "flags given on the command line override it",
+    )
     env_kwargs: dict[str, Any] = _f({}, 'JSON object of env arguments, e.g. \'{"controller": "xz"}\'')
     total_steps: int = _f(60_000, "env steps to train for (all envs together)")
     updates_per_step: float = _f(1.0, "gradient updates per env step (the UTD ratio)")
@@ -215,10 +220,6 @@ def parse_config_arguments(argv: Sequence[str]) -> tuple[dict[str, Any], list[st
 def explicit_fields(argv: Sequence[str]) -> list[str]:
     """The names of the config fields given in ``argv``."""
     return sorted(parse_config_arguments(argv)[0])
-
-
-def config_from_args(args: argparse.Namespace, cls: type[Any] = TrainConfig) -> Any:
-    return cls(**{f.name: getattr(args, f.name) for f in fields(cls)})
 
 
 def _json_object(text: str) -> dict[str, Any]:

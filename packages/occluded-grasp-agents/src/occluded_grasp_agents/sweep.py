@@ -26,9 +26,10 @@ from typing import Any, Final
 
 import numpy as np
 
-from occluded_grasp_agents.config import TrainConfig, parse_config_arguments
+from occluded_grasp_agents.config import TrainConfig
 from occluded_grasp_agents.io import atomic_path, read_json, write_json
 from occluded_grasp_agents.machine import describe_machine
+from occluded_grasp_agents.recipes import config_from_argv
 from occluded_grasp_agents.training_state import STATE_DIR, STATE_FILE
 
 SUMMARY_FILE: Final = "summary.json"
@@ -67,11 +68,8 @@ def run_folder(out: Path, seed: int) -> Path:
 
 
 def requested(train_args: Sequence[str]) -> TrainConfig:
-    """The config the runs are asked for (the recipe's flags over ``TrainConfig``'s defaults)."""
-    given, rest = parse_config_arguments(train_args)
-    if rest:
-        raise ValueError(f"{rest}: not occluded-grasp-train options")
-    return TrainConfig(**given)
+    """The config the runs are asked for (the flags over the task's or the named recipe)."""
+    return config_from_argv(train_args)
 
 
 def train_command(out: Path, seed: int, train_args: Sequence[str]) -> list[str]:

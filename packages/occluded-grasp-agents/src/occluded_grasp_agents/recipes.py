@@ -1,0 +1,86 @@
+"""Named training recipes: the settings that make a task learn, over ``TrainConfig``'s defaults.
+
+``occluded-grasp-train --env-id OccludedGrasp-Ground-v1 --out DIR`` runs the task's recipe (the
+``ground`` one); ``--recipe NAME`` picks another, and any flag given on the command line overrides
+the recipe's value. The config a run saves (``config.json``) holds every resolved field and the
+recipe's name. ``recipe_config()`` does the same in Python.
+
+The numbers and how they were measured are in the docs (Results, "Training reliability", and
+the experiment journal).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any, Final
+
+from occluded_grasp_agents.config import TrainConfig, parse_config_arguments
+from occluded_grasp_env import ENV_IDS
+
+#: The settings shared by the tuned recipes: 20-episode evaluations (a 90 % threshold on 10
+#: episodes is too coarse) and a buffer that a 60k-step run never overwrites.
+_MEASURED: Final[dict[str, Any]] = {"eval_episodes": 20, "buffer_size": 200_000}
+
+RECIPES: Final[dict[str, dict[str, Any]]] = {
+    # TrainConfig's own defaults: one update per env step. Learns neither Ground nor Side in 60k
+    # env steps; kept as the plain SAC + HER baseline.
+    "base": {},
+    # The shipped Ground policy's recipe: five updates per env step, target entropy −3, the
+    # direct loss. Learnt Ground within 60k steps in 3 of 7 runs on -v0.
+    "ground": {
+        **_MEASURED,
+        "updates_per_step": 5.0,
+        "target_entropy_per_dim": -0.5,
+        "vmap_critics": False,
+        "direct_loss": True,
+    },
+    # The shipped Side policy's recipe: three updates per env step.
+    "side": {**_MEASURED, "updates_per_step": 3.0},
+}
+#: Each task's recipe (by the env's ``occlusion`` setting). None is Side's box without the wall,
+#: Mixed holds Ground's case, the harder one.
+TASK_RECIPES: Final[dict[str, str]] = {"ground": "ground", "side": "side", "none": "side", "mixed": "ground"}
+
+
+def default_recipe(env_id: str) -> str:
+    """The recipe ``occluded-grasp-train`` runs on ``env_id`` when no ``--recipe`` is given."""
+    if env_id not in ENV_IDS:
+        raise ValueError(f"env_id={env_id!r} is not an occluded-grasp id; registered: {list(ENV_IDS)}")
+    return TASK_RECIPES[ENV_IDS[env_id]]
+
+
+def recipe_config(env_id: str, recipe: str | None = None, **overrides: Any) -> TrainConfig:
+    """``TrainConfig`` for ``env_id``: its defaults, then the recipe's settings, then ``overrides``."""
+    name = recipe or default_recipe(env_id)
+    if name not in RECIPES:
+        raise ValueError(f"recipe={name!r}; allowed: {list(RECIPES)}")
+    known = {f.name for f in dataclasses.fields(TrainConfig)}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ValueError(f"unknown config field(s) {unknown}; allowed: {sorted(known)}")
+    return TrainConfig(**{**RECIPES[name], **overrides, "env_id": env_id, "recipe": name})
+
+
+def describe_recipes() -> str:
+    """One line per recipe with its settings, for the command line's help."""
+    lines = []
+    for name, settings in RECIPES.items():
+        values = ", ".join(f"{k}={v}" for k, v in settings.items()) or "TrainConfig's defaults"
+        tasks = [task for task, recipe in TASK_RECIPES.items() if recipe == name]
+        used = f" (default for {', '.join(tasks)})" if tasks else ""
+        lines.append(f"  {name}{used}: {values}")
+    return "recipes:\n" + "\n".join(lines)
+
+
+def config_from_argv(argv: Sequence[str], others: bool = False) -> TrainConfig:
+    """The config an ``occluded-grasp-train`` command line asks for: the recipe of its ``--env-id``
+    (or its ``--recipe``), with every flag it gives on top. Raises ``ValueError`` on arguments
+    that are not config options, unless ``others`` (the caller parses those, e.g. ``--out``).
+    """
+    given, rest = parse_config_arguments(argv)
+    if rest and not others:
+        raise ValueError(f"{rest}: not occluded-grasp-train options")
+    env_id = given.pop("env_id", TrainConfig().env_id)
+    recipe = given.pop("recipe", "") or None
+    return recipe_config(env_id, recipe, **given)

@@ -1,0 +1,67 @@
+"""Named recipes: the task's by default, every field overridable, the name recorded."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from occluded_grasp_agents.cli import train_main
+from occluded_grasp_agents.config import TrainConfig
+from occluded_grasp_agents.recipes import (
+    RECIPES,
+    TASK_RECIPES,
+    config_from_argv,
+    default_recipe,
+    recipe_config,
+)
+from occluded_grasp_env import ENV_IDS
+from occluded_grasp_env.registration import TASKS
+
+
+@pytest.mark.parametrize("env_id", sorted(ENV_IDS))
+def test_every_registered_id_has_its_tasks_recipe(env_id: str) -> None:
+    name = default_recipe(env_id)
+    assert name == TASK_RECIPES[ENV_IDS[env_id]]
+    config = config_from_argv(["--env-id", env_id])
+    assert config.recipe == name and config.env_id == env_id
+    for field, value in RECIPES[name].items():
+        assert getattr(config, field) == value, field
+
+
+def test_ground_and_side_default_to_their_own_recipes() -> None:
+    assert default_recipe("OccludedGrasp-Ground-v1") == "ground"
+    assert default_recipe("OccludedGrasp-Side-v1") == "side"
+    assert set(TASK_RECIPES) == set(TASKS.values())
+    assert config_from_argv([]).recipe == default_recipe(TrainConfig().env_id)
+
+
+def test_flags_override_the_recipe_in_any_spelling() -> None:
+    config = config_from_argv(
+        ["--env-id", "OccludedGrasp-Ground-v1", "--updates-per-step=2", "--vmap-critics"]
+    )
+    assert config.updates_per_step == 2.0 and config.vmap_critics is True
+    assert config.target_entropy_per_dim == RECIPES["ground"]["target_entropy_per_dim"]  # the rest stays
+    base = config_from_argv(["--env-id", "OccludedGrasp-Ground-v1", "--recipe", "base"])
+    assert base == TrainConfig(env_id="OccludedGrasp-Ground-v1", recipe="base")
+
+
+def test_bad_recipes_and_ids_are_named() -> None:
+    with pytest.raises(ValueError, match=r"recipe='fast'; allowed: \['base', 'ground', 'side'\]"):
+        recipe_config("OccludedGrasp-Ground-v1", "fast")
+    with pytest.raises(ValueError, match="env_id='CartPole-v1' is not an occluded-grasp id"):
+        default_recipe("CartPole-v1")
+    with pytest.raises(ValueError, match=r"unknown config field\(s\) \['speed'\]"):
+        recipe_config("OccludedGrasp-Ground-v1", speed=2)
+    with pytest.raises(ValueError, match="not occluded-grasp-train options"):
+        config_from_argv(["--speed", "2"])
+
+
+def test_the_run_records_the_resolved_recipe(tmp_path: Path) -> None:
+    tiny = ["--total-steps", "40", "--warmup-steps", "40", "--hidden-sizes", "8", "--batch-size", "8"]
+    tiny += ["--buffer-size", "100", "--eval-episodes", "1", "--no-progress", "--threads", "1"]
+    assert train_main(["--env-id", "OccludedGrasp-Side-v1", "--out", str(tmp_path / "run"), *tiny]) == 0
+    saved = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert saved["recipe"] == "side" and saved["updates_per_step"] == RECIPES["side"]["updates_per_step"]
+    assert saved["eval_episodes"] == 1  # the flag over the recipe's 20
