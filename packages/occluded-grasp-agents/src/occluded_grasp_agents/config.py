@@ -16,7 +16,9 @@ from typing import Any
 #: temperature grows without bound when asked for more.
 MAX_ENTROPY_PER_DIM = math.log(2.0)
 #: Settings a resumed run may change: they decide how long and how visibly it runs, not what.
-RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes")
+RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes", "logger")
+#: What ``--logger`` may name (see ``loggers.py``).
+LOGGERS = ("csv", "tensorboard", "wandb", "mlflow")
 
 
 def _f(default: Any, help: str, **kwargs: Any) -> Any:
@@ -106,6 +108,10 @@ class TrainConfig:
     checkpoint_minutes: float = _f(5.0, "wall-clock minutes between training-state checkpoints")
     threads: int = _f(0, "torch CPU threads (0: torch's default)")
     progress: bool = _f(True, "show a progress bar")
+    logger: str = _f(
+        "csv,tensorboard",
+        "comma-separated loggers (TorchRL's): csv, tensorboard, wandb, mlflow (the last two are extras)",
+    )
     warm_start: str = _f(
         "",
         "run folder whose last checkpoint this run starts from (networks, optimizers, replay "
@@ -163,6 +169,10 @@ class TrainConfig:
             (self.threads >= 0, f"threads={self.threads} must be >= 0"),
             (all(isinstance(k, str) for k in self.env_kwargs), "env_kwargs must be a JSON object"),
         ]
+        try:
+            parse_loggers(self.logger)
+        except ValueError as err:
+            checks.append((False, str(err)))
         if self.direct_loss and self.vmap_critics:
             checks.append((False, "direct_loss=True needs vmap_critics=False (pass --no-vmap-critics)"))
         for ok, message in checks:
@@ -243,3 +253,12 @@ def load_json(path: Path) -> dict[str, Any]:
     if not isinstance(value, dict):
         raise ValueError(f"{path}: expected a JSON object")
     return value
+
+
+def parse_loggers(text: str) -> list[str]:
+    """``"csv,tensorboard"`` → the names, checked: known, not repeated, at least one."""
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in LOGGERS]
+    if unknown or not names or len(set(names)) != len(names):
+        raise ValueError(f"logger={text!r}: a comma-separated subset of {list(LOGGERS)}, each once")
+    return names

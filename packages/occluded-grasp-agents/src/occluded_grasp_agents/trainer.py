@@ -24,16 +24,16 @@ from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import SoftUpdate, ValueEstimators, group_optimizers
-from torchrl.record.loggers import CSVLogger, TensorboardLogger
 
 from occluded_grasp_agents.adr import ADR, Rounds, load_adr_config
 from occluded_grasp_agents.checkpoint import critic_state_dict, save_policy_checkpoint
-from occluded_grasp_agents.config import RUNTIME_SETTINGS, TrainConfig
+from occluded_grasp_agents.config import RUNTIME_SETTINGS, TrainConfig, parse_loggers
 from occluded_grasp_agents.direct_loss import DirectSACLoss
 from occluded_grasp_agents.envs import curriculum_of, make_training_env, set_ranges
 from occluded_grasp_agents.evaluate import run_episodes, summarize
 from occluded_grasp_agents.her import GEOMETRY_KEYS, make_replay_buffer, sample_minibatches
 from occluded_grasp_agents.io import read_json, write_json
+from occluded_grasp_agents.loggers import close_loggers, open_loggers
 from occluded_grasp_agents.loss import ClampedTargetSACLoss
 from occluded_grasp_agents.machine import describe_machine
 from occluded_grasp_agents.models import NetworkSpec, make_actor, make_critic
@@ -241,6 +241,7 @@ class Trainer:
             if bar is not None:
                 bar.close()
             self.collector.shutdown()
+            close_loggers(self.loggers)
         return self.progress
 
     def _record_machine(self, appending: bool) -> None:
@@ -375,10 +376,9 @@ class Trainer:
         log_dir = self.out / LOG_DIR
         if truncate_after is not None:
             truncate_csv_logs(log_dir / "csv", truncate_after)
-        self.loggers = [
-            CSVLogger(exp_name="csv", log_dir=str(log_dir)),
-            TensorboardLogger(exp_name="tensorboard", log_dir=str(log_dir)),
-        ]
+        self.loggers = open_loggers(
+            parse_loggers(self.config.logger), log_dir, self.out.resolve().name, self.config.to_json()
+        )
 
     def _log(self, stats: Mapping[str, float]) -> None:
         p = self.progress
