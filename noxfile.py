@@ -28,7 +28,10 @@ PACKAGES = [
 SOURCES = [str(p / "src") for p in PACKAGES]
 #: Maintainers' commands, benchmarks and the experiments' one-off tools: linted and type-checked too.
 TOOLS = [str(ROOT / folder) for folder in ("scripts", "benchmarks", "experiments")]
-TEST_EXTRAS = ["pytest", "hypothesis", "stable-baselines3", "build", "twine", "rliable", "wandb", "mlflow-skinny"]
+TEST_EXTRAS = [
+    *("pytest", "hypothesis", "stable-baselines3", "build", "twine", "rliable"),
+    *("wandb", "mlflow-skinny"),  # the optional loggers, which the tests run offline
+]
 #: The README's test command runs on this Python; ``smoke`` checks the wheels on the others.
 MAIN_PYTHON = "3.11"
 OTHER_PYTHONS = ["3.12", "3.13"]

@@ -6,9 +6,9 @@ run folder's ``logs/`` unless its service is configured otherwise:
 * ``wandb``: a W&B run named after the run folder, online if you are logged in; ``WANDB_MODE=
   offline`` keeps it on disk (``logs/wandb/``). Its id is kept in ``logs/wandb_id.txt`` so a
   resumed run goes on logging to the same W&B run.
-* ``mlflow``: an MLflow experiment named after the run folder, in a local file store
-  (``logs/mlruns``, MLflow's file store) unless ``MLFLOW_TRACKING_URI`` names another store. Each start or resume is one
-  MLflow run of that experiment.
+* ``mlflow``: an MLflow experiment named after the run folder, in MLflow's file store
+  ``logs/mlruns`` unless ``MLFLOW_TRACKING_URI`` names another store. Each start or resume is
+  one MLflow run of that experiment.
 
 W&B and MLflow are optional: ``pip install "occluded-grasp-agents[wandb]"`` / ``[mlflow]``.
 """
