@@ -427,11 +427,30 @@ class OccludedGraspEnv(GoalEnv):
         data.qpos[ids.object_qpos : ids.object_qpos + 7] = np.concatenate((pos, quat))
 
     def step(self, action: Any) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+        self._begin_step(action)
+        error = self._simulate(self.ticks_per_step)
+        return self._finish_step(error)
+
+    @property
+    def ticks_per_step(self) -> int:
+        """Torque updates (control periods) per env step."""
+        return self.n_substeps // self._control_substeps
+
+    @property
+    def control_substeps(self) -> int:
+        """Physics steps per torque update."""
+        return self._control_substeps
+
+    def _begin_step(self, action: Any) -> None:
+        """Check the action and turn it into the controller's goal (the vector env shares this)."""
         if self._last is None:
             raise RuntimeError("call reset() before step()")
         act = self._validate_action(action)
         self.controller.set_action(act, self._episode["max_translation"], self._episode["max_rotation"])
-        error = self._simulate(self.n_substeps // self._control_substeps)
+
+    def _finish_step(self, error: bool) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+        """Observation, reward and info after the physics of one step (shared with the vector env)."""
+        assert self._last is not None, "_begin_step() checks that the env was reset"
         self._steps += 1
         if error:
             return self._failed_step(*self._last)
@@ -479,7 +498,7 @@ class OccludedGraspEnv(GoalEnv):
     def _simulate(self, ticks: int, goal_at: Callable[[int], FloatArray] | None = None) -> bool:
         """Run ``ticks`` control periods; returns True if the physics blew up."""
         model, data, ids = self.model, self.data, self.ids
-        before = [data.warning[w].number for w in _WARNINGS]
+        before = self._warning_counts()
         current = self.osc_kinematics == "current"
         for tick in range(ticks):
             if goal_at is not None:
@@ -496,7 +515,15 @@ class OccludedGraspEnv(GoalEnv):
         if current:
             # What the observation, the reward and the next action's goal read: this state's.
             mujoco.mj_step1(model, data)
-        after = [data.warning[w].number for w in _WARNINGS]
+        return self._blew_up(before)
+
+    def _warning_counts(self) -> list[int]:
+        return [self.data.warning[w].number for w in _WARNINGS]
+
+    def _blew_up(self, before: list[int]) -> bool:
+        """Whether the physics blew up since ``before`` (warning counts); if so, reset it."""
+        model, data = self.model, self.data
+        after = self._warning_counts()
         blown = after != before or not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel)))
         if blown:
             mujoco.mj_resetData(model, data)

@@ -67,13 +67,16 @@ make_env.metadata = OccludedGraspEnv.metadata  # type: ignore[attr-defined]
 
 
 def register_envs() -> None:
-    """Register every id (idempotent, so re-importing the package is harmless)."""
+    """Register every id (idempotent, so re-importing the package is harmless), each with the
+    batched vector env as its ``vector_entry_point`` (``gymnasium.make_vec(...,
+    vectorization_mode="vector_entry_point")``)."""
     for registered_id, occlusion in ENV_IDS.items():
         if registered_id in gymnasium.registry:
             continue
         gymnasium.register(
             id=registered_id,
             entry_point="occluded_grasp_env.registration:make_env",
+            vector_entry_point="occluded_grasp_env.vector:make_vector_env",
             max_episode_steps=MAX_EPISODE_STEPS,
             kwargs={"occlusion": occlusion, **VERSIONS[version_of(registered_id)]},
         )

@@ -1,0 +1,160 @@
+"""The physics of one env step for many worlds at once: torque law batched, MuJoCo on threads.
+
+Why: one env step of the fast preset is 50 torque updates of 2 physics steps each. A single env
+pays Python's cost (about 20 µs) on every update; here one numpy call per update covers all
+worlds, and the worlds' MuJoCo calls run on a thread pool (MuJoCo releases the GIL while it
+steps, so the threads run in parallel).
+
+The batched impedance law does, world by world, the same floating-point operations in the same
+order as ``OperationalSpaceController.torques`` (numpy's stacked ``matmul`` calls the same BLAS
+kernel per world as ``@`` does on one), so world i's physics is bit for bit a single env's
+(``tests/test_vector.py`` holds it to that). Contact makes these dynamics chaotic: a relative
+difference of 1e-15 in a torque grows to 1e-7 in the observation within 30 steps, so anything
+less than bitwise equality would break parity with the single env.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+if TYPE_CHECKING:
+    from occluded_grasp_env.env import OccludedGraspEnv
+
+
+class WorldStepper:
+    """Runs the physics of one env step for a list of envs (the vector env's worlds)."""
+
+    def __init__(self, num_threads: int) -> None:
+        if not (isinstance(num_threads, int) and num_threads >= 1):
+            raise ValueError(f"num_threads={num_threads!r} must be an int >= 1")
+        self.num_threads = num_threads
+        self._pool: ThreadPoolExecutor | None = None
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def step(self, envs: Sequence[OccludedGraspEnv]) -> list[bool]:
+        """Simulate one env step of every env (their controllers hold the goals); per env,
+        whether its physics blew up (then reset, as ``OccludedGraspEnv`` does)."""
+        first = envs[0]
+        same = all(
+            e.ticks_per_step == first.ticks_per_step
+            and e.control_substeps == first.control_substeps
+            and e.osc_kinematics == first.osc_kinematics
+            for e in envs
+        )
+        if not same:
+            raise ValueError("all worlds must share the physics preset, control rate and osc_kinematics")
+        if not all(env.controller.law == "impedance" for env in envs):
+            # The operational-space law (matrix inverses per world): each world's own loop.
+            return [env._simulate(env.ticks_per_step) for env in envs]
+        before = [env._warning_counts() for env in envs]
+        self._ticks_batched(envs)
+        return [env._blew_up(counts) for env, counts in zip(envs, before, strict=True)]
+
+    # --- the batched loop --------------------------------------------------------------------
+
+    def _chunks(self, count: int) -> list[range]:
+        size = math.ceil(count / min(self.num_threads, count))
+        return [range(start, min(start + size, count)) for start in range(0, count, size)]
+
+    def _run(self, work: list[range], job: Callable[[range], None]) -> None:
+        """``job`` on every chunk of worlds: on this thread alone, or on the pool's threads."""
+        if len(work) == 1:
+            job(work[0])
+            return
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=self.num_threads, thread_name_prefix="mujoco")
+        for future in [self._pool.submit(job, chunk) for chunk in work]:
+            future.result()
+
+    def _ticks_batched(self, envs: Sequence[OccludedGraspEnv]) -> None:
+        n = len(envs)
+        models = [env.model for env in envs]
+        datas = [env.data for env in envs]
+        ids = [env.ids for env in envs]
+        nv = models[0].nv
+        if any(m.nv != nv for m in models):
+            raise ValueError("all worlds must have the same number of dofs")
+        site = [i.grip_site for i in ids]
+        arm = ids[0].arm_dofs
+        ctrl_index = [i.arm_ctrl for i in ids]
+        current = envs[0].osc_kinematics == "current"
+        extra = envs[0].control_substeps - 1
+        ticks = envs[0].ticks_per_step
+        controllers = [env.controller for env in envs]
+        goal_pos = np.stack([c.goal_pos for c in controllers])
+        goal_rot = np.stack([c.goal_rot for c in controllers])
+        kp = np.stack([c._kp for c in controllers])
+        kd = np.stack([c._kd for c in controllers])
+        low = np.stack([i.arm_ctrl_low for i in ids])
+        high = np.stack([i.arm_ctrl_high for i in ids])
+        jac = np.zeros((n, 6, nv))
+        torques = np.zeros((n, 7))
+        work = self._chunks(n)
+
+        def kinematics(chunk: range) -> None:
+            for w in chunk:
+                if current:
+                    mujoco.mj_step1(models[w], datas[w])
+                mujoco.mj_jacSite(models[w], datas[w], jac[w, :3], jac[w, 3:], site[w])
+
+        def advance(chunk: range) -> None:
+            for w in chunk:
+                model, data = models[w], datas[w]
+                data.ctrl[ctrl_index[w]] = torques[w]
+                if current:
+                    mujoco.mj_step2(model, data)
+                    if extra:
+                        mujoco.mj_step(model, data, nstep=extra)
+                else:
+                    mujoco.mj_step(model, data, nstep=extra + 1)
+                if current:
+                    mujoco.mj_step1(model, data)
+                mujoco.mj_jacSite(model, data, jac[w, :3], jac[w, 3:], site[w])
+
+        # As OccludedGraspEnv._simulate: with "current" kinematics each update reads mj_step1's
+        # results for the state it acts on, and the step ends with one more mj_step1 (what the
+        # observation reads); the last Jacobian is not used.
+        self._run(work, kinematics)
+        for _ in range(ticks):
+            torques[:] = _impedance_torques(datas, site, arm, jac, goal_pos, goal_rot, kp, kd, low, high)
+            self._run(work, advance)
+
+
+def _impedance_torques(
+    datas: Sequence[mujoco.MjData],
+    site: Sequence[int],
+    arm: slice,
+    jac: np.ndarray,
+    goal_pos: np.ndarray,
+    goal_rot: np.ndarray,
+    kp: np.ndarray,
+    kd: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+) -> np.ndarray:
+    """``OperationalSpaceController.torques`` (impedance law) for every world, bit for bit."""
+    pos = np.stack([d.site_xpos[s] for d, s in zip(datas, site, strict=True)])
+    rot = np.stack([d.site_xmat[s].reshape(3, 3) for d, s in zip(datas, site, strict=True)])
+    qvel = np.stack([d.qvel for d in datas])
+    bias = np.stack([d.qfrc_bias[arm] for d in datas])
+    error = np.empty((len(datas), 6))
+    error[:, :3] = goal_pos - pos
+    a = np.matmul(goal_rot, rot.transpose(0, 2, 1))
+    error[:, 3] = 0.5 * (a[:, 2, 1] - a[:, 1, 2])
+    error[:, 4] = 0.5 * (a[:, 0, 2] - a[:, 2, 0])
+    error[:, 5] = 0.5 * (a[:, 1, 0] - a[:, 0, 1])
+    wrench = kp * error - kd * np.matmul(jac, qvel[:, :, None])[:, :, 0]
+    tau = np.matmul(jac[:, :, arm].transpose(0, 2, 1), wrench[:, :, None])[:, :, 0]
+    tau += bias
+    result: np.ndarray = np.minimum(np.maximum(tau, low), high)
+    return result
