@@ -1,0 +1,174 @@
+"""The batched vector env: world i seeded s is a single env seeded s, bit for bit."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+from occluded_grasp_env.scripted import move_towards
+from occluded_grasp_env.vector import OccludedGraspVectorEnv
+
+FLOAT_INFO = ("pos_diff_cm", "rot_diff_deg", "object_pose")
+FLAG_INFO = ("is_success", "physics_error")
+
+
+def make_vec(env_id: str, num_envs: int, **kwargs: Any) -> OccludedGraspVectorEnv:
+    env = gymnasium.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs)
+    assert isinstance(env, OccludedGraspVectorEnv)
+    return env
+
+
+def pushing_actions(obs: dict[str, np.ndarray], infos: dict[str, Any], step: int) -> np.ndarray:
+    """Down behind each world's box, then through it: contact, where chaos shows any difference."""
+    actions = []
+    for i in range(len(obs["observation"])):
+        box = infos["object_pose"][i][:3]
+        offset = (
+            (-0.1, 0.0, 0.08) if step % 40 < 10 else (-0.1, 0.0, 0.0) if step % 40 < 16 else (0.08, 0.0, 0.0)
+        )
+        action = move_towards(obs["observation"][i], box + np.array(offset))
+        action[3:] = 0.3 * np.sin(step + i)  # some rotation too
+        actions.append(action)
+    return np.array(actions)
+
+
+def assert_same_step(single: tuple[Any, ...], batched: tuple[Any, ...], i: int, ended: bool) -> None:
+    s_obs, s_reward, s_term, s_trunc, s_info = single
+    b_obs, b_reward, b_term, b_trunc, b_info = batched
+    obs = b_info["final_obs"][i] if ended else {k: v[i] for k, v in b_obs.items()}
+    info = b_info["final_info"][i] if ended else {k: b_info[k][i] for k in s_info if k in b_info}
+    for key in s_obs:
+        np.testing.assert_allclose(obs[key], s_obs[key], rtol=0, atol=1e-9, err_msg=f"world {i} {key}")
+    assert b_reward[i] == pytest.approx(s_reward, abs=1e-9)
+    assert (bool(b_term[i]), bool(b_trunc[i])) == (s_term, s_trunc)
+    for key in FLOAT_INFO:
+        np.testing.assert_allclose(info[key], s_info[key], rtol=0, atol=1e-9, err_msg=f"world {i} {key}")
+    for key in FLAG_INFO:
+        assert bool(info.get(key, False)) == bool(s_info.get(key, False)), f"world {i} {key}"
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [
+        ("OccludedGrasp-None-v1", {}),
+        ("OccludedGrasp-Mixed-v1", {}),
+        ("OccludedGrasp-Ground-v1", {"object_size": [(0.13, 0.17), (0.18, 0.24), (0.04, 0.07)]}),
+        ("OccludedGrasp-Ground-v0", {}),
+    ],
+    ids=["none", "mixed-types", "mixed-sizes", "v0-kinematics"],
+)
+def test_each_world_is_a_single_env_with_its_seed_across_an_autoreset(
+    env_id: str, kwargs: dict[str, Any]
+) -> None:
+    seeds = [7, 3, 11]
+    vec = make_vec(env_id, len(seeds), num_threads=2, **kwargs)
+    singles = [gymnasium.make(env_id, **kwargs) for _ in seeds]
+    obs, infos = vec.reset(seed=seeds)
+    single_resets = [env.reset(seed=s) for env, s in zip(singles, seeds, strict=True)]
+    for i, (s_obs, _) in enumerate(single_resets):
+        np.testing.assert_array_equal(obs["observation"][i], s_obs["observation"])
+    sizes = {tuple(env._object_size) for env in vec.envs}
+    assert len(sizes) >= (2 if kwargs or "Mixed" in env_id else 1)  # one batch, several box models
+    for step in range(44):  # past the 40-step truncation: the worlds reset themselves
+        actions = pushing_actions(obs, infos, step)
+        batched = vec.step(actions)
+        for i, env in enumerate(singles):
+            single = env.step(actions[i])
+            ended = single[2] or single[3]
+            assert_same_step(single, batched, i, ended)
+            if ended:
+                s_obs, _ = env.reset()  # unseeded: the world's stream goes on, as the vector env's
+                np.testing.assert_array_equal(batched[0]["observation"][i], s_obs["observation"])
+        obs, infos = batched[0], batched[4]
+    assert vec.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    moved = [np.linalg.norm(infos["object_pose"][i][:2]) for i in range(len(seeds))]
+    assert all(np.isfinite(moved))
+
+
+def test_one_and_two_threads_give_the_same_worlds() -> None:
+    results = []
+    for threads in (1, 2):
+        vec = make_vec("OccludedGrasp-None-v1", 4, num_threads=threads)
+        obs, infos = vec.reset(seed=0)
+        for step in range(12):
+            obs, _, _, _, infos = vec.step(pushing_actions(obs, infos, step))
+        results.append(obs["observation"])
+        vec.close()
+    np.testing.assert_array_equal(results[0], results[1])
+
+
+def test_spaces_are_batched_and_the_operational_law_is_supported() -> None:
+    vec = make_vec("OccludedGrasp-Side-v1", 2, osc_law="operational")
+    assert vec.action_space.shape == (2, 6)
+    assert vec.observation_space["observation"].shape == (2, 21)  # type: ignore[index]
+    single = gymnasium.make("OccludedGrasp-Side-v1", osc_law="operational")
+    vec.reset(seed=[5, 6])
+    single.reset(seed=6)
+    action = np.full((2, 6), 0.4)
+    for _ in range(3):
+        obs, *_ = vec.step(action)
+        s_obs, *_ = single.step(action[1])
+    np.testing.assert_array_equal(obs["observation"][1], s_obs["observation"])
+
+
+def test_a_nan_action_names_its_world_and_steps_nothing() -> None:
+    vec = make_vec("OccludedGrasp-Ground-v1", 3, num_threads=1)
+    vec.reset(seed=0)
+    actions = np.zeros((3, 6))
+    actions[2, 4] = np.nan
+    with pytest.raises(ValueError, match=r"actions\[2\] \(world 2\) contains NaN or inf"):
+        vec.step(actions)
+    assert all(env._steps == 0 for env in vec.envs)
+    with pytest.raises(ValueError, match=r"actions have shape \(3, 5\), expected \(3, 6\)"):
+        vec.step(np.zeros((3, 5)))
+
+
+def test_a_blow_up_truncates_that_world_only() -> None:
+    vec = make_vec("OccludedGrasp-Ground-v1", 3, num_threads=1)
+    single = gymnasium.make("OccludedGrasp-Ground-v1")
+    vec.reset(seed=[1, 2, 3])
+    single.reset(seed=3)
+    vec.envs[1].data.qvel[:] = 1e12  # world 1's physics diverges
+    actions = np.full((3, 6), 0.2)
+    obs, _, terminations, truncations, infos = vec.step(actions)
+    assert truncations.tolist() == [False, True, False] and not terminations.any()
+    assert infos["final_info"][1]["physics_error"] and not infos["final_info"][1]["is_success"]
+    assert not infos["_final_info"][0] and not infos["_final_info"][2]
+    s_obs, *_ = single.step(actions[2])
+    np.testing.assert_array_equal(obs["observation"][2], s_obs["observation"])  # world 2 unaffected
+    assert vec.envs[1]._steps == 0  # world 1 was reset and goes on
+
+
+def test_reset_mask_resets_only_those_worlds() -> None:
+    vec = make_vec("OccludedGrasp-Ground-v1", 3, num_threads=1)
+    vec.reset(seed=0)
+    vec.step(np.full((3, 6), 0.5))
+    before = [env._steps for env in vec.envs]
+    vec.reset(seed=[None, 9, None], options={"reset_mask": np.array([False, True, False])})
+    assert [env._steps for env in vec.envs] == [before[0], 0, before[2]]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"num_envs": 0}, "num_envs=0 must be an int >= 1"),
+        ({"num_envs": 2, "num_threads": 0}, "num_threads=0 must be an int >= 1"),
+        ({"num_envs": 2, "render_mode": "rgb_array"}, "does not render"),
+        ({"num_envs": 2, "friction": 1.0}, "unexpected keyword argument 'friction'"),
+    ],
+)
+def test_bad_arguments_are_named(kwargs: dict[str, Any], message: str) -> None:
+    with pytest.raises((ValueError, TypeError), match=message):
+        OccludedGraspVectorEnv(**kwargs)
+
+
+def test_seeds_must_match_the_worlds() -> None:
+    vec = make_vec("OccludedGrasp-Ground-v1", 2)
+    with pytest.raises(ValueError, match=r"seed has 3 entries, expected one per world \(2\)"):
+        vec.reset(seed=[1, 2, 3])
+    with pytest.raises(RuntimeError, match="reset"):
+        make_vec("OccludedGrasp-Ground-v1", 2).step(np.zeros((2, 6)))
