@@ -100,6 +100,9 @@ class WorldStepper:
         jac = np.zeros((n, 6, nv))
         torques = np.zeros((n, 7))
         work = self._chunks(n)
+        # Views into each world's MjData, made once per step: gathering them is one np.stack each.
+        views = _StateViews(datas, site, arm)
+        ctrl_views = [d.ctrl[_as_slice(c)] for d, c in zip(datas, ctrl_index, strict=True)]
 
         def kinematics(chunk: range) -> None:
             for w in chunk:
@@ -110,7 +113,7 @@ class WorldStepper:
         def advance(chunk: range) -> None:
             for w in chunk:
                 model, data = models[w], datas[w]
-                data.ctrl[ctrl_index[w]] = torques[w]
+                ctrl_views[w][:] = torques[w]
                 if current:
                     mujoco.mj_step2(model, data)
                     if extra:
@@ -126,13 +129,41 @@ class WorldStepper:
         # observation reads); the last Jacobian is not used.
         self._run(work, kinematics)
         for _ in range(ticks):
-            torques[:] = _impedance_torques(datas, site, arm, jac, goal_pos, goal_rot, kp, kd, low, high)
+            torques[:] = _impedance_torques(views.gather(), arm, jac, goal_pos, goal_rot, kp, kd, low, high)
             self._run(work, advance)
 
 
+class _StateViews:
+    """What the torque law reads of every world, gathered into preallocated arrays."""
+
+    def __init__(self, datas: Sequence[mujoco.MjData], site: Sequence[int], arm: slice) -> None:
+        n = len(datas)
+        self._pos = [d.site_xpos[s] for d, s in zip(datas, site, strict=True)]
+        self._rot = [d.site_xmat[s] for d, s in zip(datas, site, strict=True)]
+        self._qvel = [d.qvel for d in datas]
+        self._bias = [d.qfrc_bias[arm] for d in datas]
+        self.pos = np.empty((n, 3))
+        self.rot = np.empty((n, 9))
+        self.qvel = np.empty((n, datas[0].qvel.shape[0]))
+        self.bias = np.empty((n, arm.stop - arm.start))
+
+    def gather(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        np.stack(self._pos, out=self.pos)
+        np.stack(self._rot, out=self.rot)
+        np.stack(self._qvel, out=self.qvel)
+        np.stack(self._bias, out=self.bias)
+        return self.pos, self.rot.reshape(-1, 3, 3), self.qvel, self.bias
+
+
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """A contiguous index array as a slice, so that indexing with it gives a view."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
+
+
 def _impedance_torques(
-    datas: Sequence[mujoco.MjData],
-    site: Sequence[int],
+    state: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     arm: slice,
     jac: np.ndarray,
     goal_pos: np.ndarray,
@@ -143,11 +174,8 @@ def _impedance_torques(
     high: np.ndarray,
 ) -> np.ndarray:
     """``OperationalSpaceController.torques`` (impedance law) for every world, bit for bit."""
-    pos = np.stack([d.site_xpos[s] for d, s in zip(datas, site, strict=True)])
-    rot = np.stack([d.site_xmat[s].reshape(3, 3) for d, s in zip(datas, site, strict=True)])
-    qvel = np.stack([d.qvel for d in datas])
-    bias = np.stack([d.qfrc_bias[arm] for d in datas])
-    error = np.empty((len(datas), 6))
+    pos, rot, qvel, bias = state
+    error = np.empty((len(pos), 6))
     error[:, :3] = goal_pos - pos
     a = np.matmul(goal_rot, rot.transpose(0, 2, 1))
     error[:, 3] = 0.5 * (a[:, 2, 1] - a[:, 1, 2])
