@@ -343,3 +343,15 @@ def test_the_averaged_actor_is_what_checkpoints_hold_and_it_resumes_exactly(tmp_
 def test_bad_averaging_decay_is_refused() -> None:
     with pytest.raises(ValueError, match=r"actor_ema=1.0 must be in \[0, 1\)"):
         tiny_config(actor_ema=1.0).validate()
+
+
+def test_several_envs_step_as_one_batched_env_and_resume_exactly(tmp_path: Path) -> None:
+    full = train(tmp_path / "full", num_envs=3, total_steps=240, warmup_steps=120)
+    train(tmp_path / "split", num_envs=3, total_steps=120, warmup_steps=120)
+    train(tmp_path / "split", resume=True, num_envs=3, total_steps=240, warmup_steps=120)
+    assert type(full.env.base_env._env).__name__ == "OccludedGraspVectorEnv"
+    assert full.progress.batches == 2 and full.buffer.write_count == 240  # 3 worlds × 40 steps × 2
+    for name in ("actor.safetensors", "critic.safetensors"):
+        a = load_file(str(tmp_path / "full" / "policy" / name))
+        b = load_file(str(tmp_path / "split" / "policy" / name))
+        assert all(torch.equal(a[k], b[k]) for k in a), f"{name} differs after resume"

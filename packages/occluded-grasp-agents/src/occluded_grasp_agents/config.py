@@ -101,7 +101,9 @@ class TrainConfig:
         1, "start-state cells: 2 cm bins of the box's shift from its start (1: tilt only, in 10° bins)"
     )
     restart_max_tilt_deg: float = _f(90.0, "start-state archive: leave out boxes tipped past this (°)")
-    num_envs: int = _f(1, "parallel envs (a ParallelEnv of worker processes when > 1)")
+    num_envs: int = _f(
+        1, "envs collecting together (> 1: the batched vector env, all worlds in this process)"
+    )
     seed: int = _f(0, "seed of torch, the envs and ADR")
     eval_interval: int = _f(4000, "env steps between deterministic evaluations (0: only at the end)")
     eval_episodes: int = _f(10, "episodes per evaluation")

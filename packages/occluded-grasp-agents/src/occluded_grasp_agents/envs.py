@@ -1,4 +1,4 @@
-"""TorchRL views of the Gymnasium env: single, parallel, and the ranges a curriculum sets."""
+"""TorchRL views of the Gymnasium env: single, batched, and the ranges a curriculum sets."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from typing import Any
 import gymnasium
 import torch
 from torchrl.data import Unbounded
-from torchrl.envs import DoubleToFloat, EnvBase, GymEnv, GymWrapper, ParallelEnv, TransformedEnv
+from torchrl.envs import DoubleToFloat, EnvBase, GymEnv, GymWrapper, TransformedEnv
 from torchrl.envs.libs.gym import default_info_dict_reader
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
@@ -37,48 +37,55 @@ def make_torchrl_env(
         base = GymWrapper(RestartFromVisited(gymnasium.make(env_id, **dict(env_kwargs)), **restart))
     else:
         base = GymEnv(env_id, **dict(env_kwargs))
-    # Explicit specs: without them TorchRL infers shapes from a dummy rollout, which its
-    # ParallelEnv workers do not see.
+    return _with_training_info(base, ())
+
+
+def make_vector_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any], num_envs: int) -> TransformedEnv:
+    """The batched vector env (``OccludedGraspVectorEnv``) as one TorchRL env of batch size
+    ``num_envs``, with the same keys as ``make_torchrl_env``. Its worlds do not reset
+    themselves (``autoreset_mode="disabled"``, what TorchRL's wrapper prefers): the collector
+    resets the ended ones."""
+    vector = gymnasium.make_vec(
+        env_id,
+        num_envs=num_envs,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode="disabled",
+        **dict(env_kwargs),
+    )
+    return _with_training_info(GymWrapper(vector), (num_envs,))
+
+
+def _with_training_info(base: GymWrapper, batch: tuple[int, ...]) -> TransformedEnv:
+    # Explicit specs: without them TorchRL infers shapes from a dummy rollout.
     specs = {
-        "is_success": Unbounded(shape=(), dtype=torch.bool),
-        "object_pose": Unbounded(shape=(7,), dtype=torch.float64),
-        "floor_z": Unbounded(shape=(), dtype=torch.float64),
-        "wall_x": Unbounded(shape=(), dtype=torch.float64),
-        "wall_penalty": Unbounded(shape=(), dtype=torch.bool),
+        "is_success": Unbounded(shape=batch, dtype=torch.bool),
+        "object_pose": Unbounded(shape=(*batch, 7), dtype=torch.float64),
+        "floor_z": Unbounded(shape=batch, dtype=torch.float64),
+        "wall_x": Unbounded(shape=batch, dtype=torch.float64),
+        "wall_penalty": Unbounded(shape=batch, dtype=torch.bool),
     }
     base.set_info_dict_reader(default_info_dict_reader(list(TRAINING_INFO_KEYS), spec=specs))
     return TransformedEnv(base, DoubleToFloat())
 
 
-class _EnvFactory:
-    """Picklable env constructor for ParallelEnv's worker processes."""
-
-    def __init__(self, env_id: str, env_kwargs: Mapping[str, Any]) -> None:
-        self.env_id = env_id
-        self.env_kwargs = dict(env_kwargs)
-
-    def __call__(self) -> TransformedEnv:
-        return make_torchrl_env(self.env_id, self.env_kwargs)
-
-
 def make_training_env(
     env_id: str, env_kwargs: Mapping[str, Any], num_envs: int, restart: Mapping[str, Any] | None = None
 ) -> EnvBase:
-    """One env in this process, or ``num_envs`` in worker processes (``ParallelEnv``).
+    """One env, or ``num_envs`` worlds of the batched vector env; both in this process.
 
-    The start-state curriculum needs the env in this process (the trainer checkpoints its archive).
+    The start-state curriculum wraps a single env only (for now).
     """
     if num_envs == 1:
         return make_torchrl_env(env_id, env_kwargs, restart)
     if restart:
         raise ValueError(f"the start-state curriculum needs num_envs=1, got num_envs={num_envs}")
-    return ParallelEnv(num_envs, _EnvFactory(env_id, env_kwargs), mp_start_method="spawn")
+    return make_vector_torchrl_env(env_id, env_kwargs, num_envs)
 
 
 def curriculum_of(env: EnvBase) -> RestartFromVisited | None:
     """The start-state curriculum inside a training env made here, if it has one."""
     base = env.base_env if isinstance(env, TransformedEnv) else env
-    if not isinstance(base, GymWrapper):  # e.g. a ParallelEnv, whose envs live in its workers
+    if not isinstance(base, GymWrapper):
         return None
     inner = base._env
     return inner if isinstance(inner, RestartFromVisited) else None

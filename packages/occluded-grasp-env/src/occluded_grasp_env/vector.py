@@ -8,10 +8,11 @@ MuJoCo on a thread pool (``vector_physics``). World i reset with seed s gives, a
 the episode of a single env reset with seed s.
 
 Reset: ``reset(seed=s)`` seeds world i with ``s + i`` (a list gives one seed per world);
-``options={"reset_mask": mask}`` resets only the masked worlds. Autoreset: ``SAME_STEP``
-(declared in ``metadata``): a world whose episode ended this step is reset within the step; its
-last observation and info are in ``infos["final_obs"]`` and ``infos["final_info"]`` (with the
-``"_final_obs"`` mask), and the returned observation is the new episode's first. Episodes
+``options={"reset_mask": mask}`` resets only the masked worlds. Autoreset (``autoreset_mode``,
+declared in ``metadata``): ``SAME_STEP`` (default) resets a world whose episode ended within the
+step; its last observation and info are in ``infos["final_obs"]`` and ``infos["final_info"]``
+(with the ``"_final_obs"`` mask), and the returned observation is the new episode's first.
+``DISABLED`` (what TorchRL's wrapper prefers) leaves ended worlds to a masked ``reset``. Episodes
 truncate after ``max_episode_steps`` (the registered ids' 40) or at a physics blow-up of that
 world (``physics_error`` in its info).
 
@@ -54,6 +55,7 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
         *,
         max_episode_steps: int = MAX_EPISODE_STEPS,
         num_threads: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
         **env_kwargs: Any,
     ) -> None:
         if not (isinstance(num_envs, int) and num_envs >= 1):
@@ -62,6 +64,21 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
             raise ValueError(f"max_episode_steps={max_episode_steps!r} must be an int >= 1")
         if env_kwargs.get("render_mode") is not None:
             raise ValueError(f"render_mode={env_kwargs['render_mode']!r}: the vector env does not render")
+        # By enum, by its value ("SameStep") or by its name in any case ("same_step").
+        modes = {AutoresetMode.SAME_STEP, AutoresetMode.DISABLED}
+        names = {key: m for m in modes for key in (m, m.value, m.name.lower())}
+        key = (
+            autoreset_mode.lower()
+            if isinstance(autoreset_mode, str) and autoreset_mode.isupper()
+            else autoreset_mode
+        )
+        if key not in names:
+            allowed = sorted(m.name for m in modes)
+            raise ValueError(
+                f"autoreset_mode={autoreset_mode!r}; allowed: {allowed} (NEXT_STEP is not supported)"
+            )
+        self.autoreset_mode = names[key]
+        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         threads = num_threads if num_threads is not None else (os.cpu_count() or 1)
         self.stepper = WorldStepper(threads)
         self.envs = [make_env(**env_kwargs) for _ in range(num_envs)]
@@ -73,6 +90,7 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._elapsed = np.zeros(num_envs, dtype=np.int64)
         self._started = np.zeros(num_envs, dtype=bool)
+        self._ended = np.zeros(num_envs, dtype=bool)
         self._obs: list[ObsDict] = [{} for _ in range(num_envs)]
 
     @property
@@ -97,6 +115,7 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
             self._obs[i] = obs
             self._elapsed[i] = 0
             self._started[i] = True
+            self._ended[i] = False
             infos = self._add_info(infos, info, int(i))
         return self._stack_obs(), infos
 
@@ -115,6 +134,11 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
     def step(self, actions: Any) -> tuple[ObsDict, FloatArray, np.ndarray, np.ndarray, dict[str, Any]]:
         if not np.all(self._started):
             raise RuntimeError("call reset() before step()")
+        if np.any(self._ended):
+            raise RuntimeError(
+                f"worlds {np.flatnonzero(self._ended).tolist()} have ended (autoreset_mode=DISABLED): "
+                "reset them first (options={'reset_mask': ...})"
+            )
         actions = self._check_actions(actions)
         for env, action in zip(self.envs, actions, strict=True):
             env._begin_step(action)
@@ -129,10 +153,12 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
             self._elapsed[i] += 1
             truncated = truncated or bool(self._elapsed[i] >= self.max_episode_steps)
             rewards[i], terminations[i], truncations[i] = reward, terminated, truncated
-            if terminated or truncated:
+            if (terminated or truncated) and self.autoreset_mode == AutoresetMode.SAME_STEP:
                 finished[i] = (obs, info)
                 obs, info = env.reset()
                 self._elapsed[i] = 0
+            elif terminated or truncated:
+                self._ended[i] = True
             self._obs[i] = obs
             infos = self._add_info(infos, info, i)
         if finished:
