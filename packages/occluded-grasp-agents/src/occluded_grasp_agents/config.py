@@ -104,6 +104,16 @@ class TrainConfig:
     num_envs: int = _f(
         1, "envs collecting together (> 1: the batched vector env, all worlds in this process)"
     )
+    collectors: int = _f(
+        1,
+        "collector worker processes (TorchRL's multi-process collectors), each with --num-envs "
+        "envs; 1: collect in the trainer's process",
+    )
+    collector_mode: str = _f(
+        "sync",
+        "with --collectors > 1: sync (every batch from all workers with the current weights: "
+        "repeatable) or async (each batch from whichever worker is done: not repeatable)",
+    )
     seed: int = _f(0, "seed of torch, the envs and ADR")
     eval_interval: int = _f(4000, "env steps between deterministic evaluations (0: only at the end)")
     eval_episodes: int = _f(10, "episodes per evaluation")
@@ -155,6 +165,17 @@ class TrainConfig:
             ),
             (self.buffer_size >= self.batch_size, f"buffer_size={self.buffer_size} must be >= batch_size"),
             (self.num_envs >= 1, f"num_envs={self.num_envs} must be >= 1"),
+            (self.collectors >= 1, f"collectors={self.collectors} must be >= 1"),
+            (
+                self.collector_mode in ("sync", "async"),
+                f"collector_mode={self.collector_mode!r}; allowed: ['sync', 'async']",
+            ),
+            (
+                self.collectors == 1 or (self.adr == "none" and self.restart_prob == 0.0),
+                f"collectors={self.collectors} runs the envs in worker processes, which ADR and the "
+                f"start-state curriculum cannot reach yet: use --collectors 1 with adr={self.adr!r}, "
+                f"restart_prob={self.restart_prob}",
+            ),
             (0.0 <= self.restart_prob < 1.0, f"restart_prob={self.restart_prob} must be in [0, 1)"),
             (self.restart_shift_bins >= 1, f"restart_shift_bins={self.restart_shift_bins} must be >= 1"),
             (

@@ -82,6 +82,17 @@ def make_training_env(
     return make_vector_torchrl_env(env_id, env_kwargs, num_envs)
 
 
+class WorkerEnv:
+    """A picklable training-env constructor, for TorchRL's collector worker processes."""
+
+    def __init__(self, env_id: str, env_kwargs: Mapping[str, Any], num_envs: int) -> None:
+        self.env_id, self.env_kwargs, self.num_envs = env_id, dict(env_kwargs), num_envs
+
+    def __call__(self) -> EnvBase:
+
+        return make_training_env(self.env_id, self.env_kwargs, self.num_envs)
+
+
 def curriculum_of(env: EnvBase) -> RestartFromVisited | None:
     """The start-state curriculum inside a training env made here, if it has one."""
     base = env.base_env if isinstance(env, TransformedEnv) else env

@@ -9,10 +9,12 @@ resumed run replays the same episodes.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import re
 import time
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -21,15 +23,16 @@ import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
-from torchrl.collectors import Collector
+from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 from torchrl.objectives import SoftUpdate, ValueEstimators, group_optimizers
+from torchrl.weight_update import SharedMemWeightSyncScheme
 
 from occluded_grasp_agents.adr import ADR, Rounds, load_adr_config
 from occluded_grasp_agents.checkpoint import critic_state_dict, save_policy_checkpoint
 from occluded_grasp_agents.config import RUNTIME_SETTINGS, TrainConfig, parse_loggers
 from occluded_grasp_agents.direct_loss import DirectSACLoss
-from occluded_grasp_agents.envs import curriculum_of, make_training_env, set_ranges
+from occluded_grasp_agents.envs import WorkerEnv, curriculum_of, make_training_env, set_ranges
 from occluded_grasp_agents.evaluate import run_episodes, summarize
 from occluded_grasp_agents.her import GEOMETRY_KEYS, make_replay_buffer, sample_minibatches
 from occluded_grasp_agents.io import read_json, write_json
@@ -180,8 +183,9 @@ class Trainer:
             self.averaged_actor,
         )
         self.rounds = Rounds(self.adr, self.progress) if self.adr is not None else None
-        self.batch_frames = MAX_EPISODE_STEPS * config.num_envs
-        self.collector: Collector | None = None
+        self.batch_frames = MAX_EPISODE_STEPS * config.num_envs * config.collectors
+        self._async_seeded = False
+        self.collector: Any = None  # Collector, MultiSyncCollector or MultiAsyncCollector
         self.loggers: list[Any] = []
 
     @property
@@ -203,16 +207,7 @@ class Trainer:
         self._open_loggers(truncate_after=self.progress.env_steps if continued else None)
         self._record_machine(appending=resume)
         random_frames = max(0, self.config.warmup_steps - self.progress.env_steps)
-        self.collector = Collector(
-            self.env,
-            self.actor,
-            frames_per_batch=self.batch_frames,
-            total_frames=-1,
-            reset_at_each_iter=True,
-            init_random_frames=random_frames if self.config.warmup_policy == "random" else 0,
-            exploration_type=ExplorationType.RANDOM,
-            auto_register_policy_transforms=False,  # the policy is memoryless: no InitTracker
-        )
+        self.collector = self._make_collector(random_frames if self.config.warmup_policy == "random" else 0)
         iterator = iter(self.collector)
         bar = self._progress_bar()
         last_checkpoint = time.monotonic()
@@ -244,6 +239,68 @@ class Trainer:
             close_loggers(self.loggers)
         return self.progress
 
+    def _make_collector(self, random_frames: int) -> Any:
+        """TorchRL's collector in this process, or ``collectors`` worker processes.
+
+        Workers: ``MultiSyncCollector`` (each batch waits for every worker; the weights are pushed
+        and the workers seeded before each batch, so a run repeats exactly) or
+        ``MultiAsyncCollector`` (each batch is one worker's, collected with whatever weights it
+        had then: faster where collection is slow, not repeatable).
+        """
+        cfg = self.config
+        common: dict[str, Any] = {
+            "total_frames": -1,
+            "reset_at_each_iter": True,
+            "init_random_frames": random_frames,
+            "exploration_type": ExplorationType.RANDOM,
+        }
+        if cfg.collectors == 1:
+            return Collector(
+                self.env,
+                self.actor,
+                frames_per_batch=self.batch_frames,
+                auto_register_policy_transforms=False,  # the policy is memoryless: no InitTracker
+                **common,
+            )
+        factories = [WorkerEnv(cfg.env_id, cfg.env_kwargs, cfg.num_envs)] * cfg.collectors
+        # Workers keep their own copy of the weights, replaced only when pushed before a batch:
+        # an asynchronous worker never reads weights halfway through an optimizer step.
+        common["weight_sync_schemes"] = {"policy": SharedMemWeightSyncScheme(atomic=True)}
+        if cfg.collector_mode == "sync":
+            return MultiSyncCollector(
+                factories,
+                self.actor,
+                frames_per_batch=self.batch_frames,
+                update_at_each_batch=True,
+                cat_results="stack",
+                **common,
+            )
+        return MultiAsyncCollector(
+            factories,
+            self.actor,
+            frames_per_batch=MAX_EPISODE_STEPS * cfg.num_envs,
+            update_at_each_batch=True,
+            **common,
+        )
+
+    @contextlib.contextmanager
+    def _naming_dead_workers(self) -> Iterator[None]:
+        """Turn a worker's death into one error that names it (TorchRL reports it as a broken
+        pipe, an EOF or its own error, depending on what the main process was doing)."""
+        try:
+            yield
+        except (EOFError, BrokenPipeError, ConnectionError, RuntimeError) as err:
+            dead = _dead_workers(getattr(self.collector, "procs", []))
+            # TorchRL closes every worker once it finds a dead one, and names it in its error.
+            dead += re.findall(r"worker \d+ \(exit code -?\d+\)", str(err))
+            if not dead:
+                raise
+            names = ", ".join(dead)
+            raise RuntimeError(
+                f"collector {names} died; the run stopped at {self.progress.env_steps} env steps. "
+                f"Continue from its last checkpoint with: occluded-grasp-train --resume {self.out}"
+            ) from err
+
     def _record_machine(self, appending: bool) -> None:
         """Add this machine to ``machines.json``: a resumed run may continue on another CPU."""
         path = self.out / MACHINES_FILE
@@ -258,21 +315,25 @@ class Trainer:
         deterministic = trial is not None and cfg.adr_trials == "deterministic"
         if self.curriculum is not None:
             self.curriculum.enabled = trial is None  # ADR trials measure the task from its start
-        self.collector.exploration_type = (  # type: ignore[union-attr]
+        self.collector.exploration_type = (
             ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
         )
         # Seeds per batch (not a running RNG) make every episode reproducible after a resume.
-        self.collector.set_seed(cfg.seed * 1_000_003 + p.batches * cfg.num_envs)  # type: ignore[union-attr]
+        # Asynchronous workers are collecting already: they are seeded once and keep their streams.
         start = time.perf_counter()
         # One-sample policy inference only loses to thread wake-ups; threads help the updates.
         threads = torch.get_num_threads()
         torch.set_num_threads(1)
         try:
-            batch = next(iterator)
+            with self._naming_dead_workers():
+                if cfg.collectors == 1 or cfg.collector_mode == "sync" or not self._async_seeded:
+                    self.collector.set_seed(cfg.seed * 1_000_003 + p.batches * cfg.num_envs * cfg.collectors)
+                    self._async_seeded = True
+                batch = next(iterator)
         finally:
             torch.set_num_threads(threads)
         collect_s = time.perf_counter() - start
-        episodes = batch.reshape(cfg.num_envs, MAX_EPISODE_STEPS) if cfg.num_envs > 1 else batch[None]
+        episodes = batch.reshape(-1, MAX_EPISODE_STEPS)  # one row per episode (env, worker)
         for episode in episodes:
             self.buffer.extend(episode.select(*KEEP_KEYS))
         final_success = episodes[:, -1]["next", "is_success"].float().reshape(-1)
@@ -455,6 +516,18 @@ class Trainer:
         self.state.load(source / STATE_DIR, WARM_START_SETTINGS, flag="--warm-start")
         self.progress.best_eval = None
         copy_logs(source, self.out)
+
+
+def _dead_workers(procs: list[Any]) -> list[str]:
+    """``worker i (pid, exit code)`` for each collector process that is no longer alive."""
+    dead = []
+    for i, proc in enumerate(procs):
+        try:
+            if not proc.is_alive():
+                dead.append(f"worker {i} (pid {proc.pid}, exit code {proc.exitcode})")
+        except ValueError:  # a process object TorchRL has closed already
+            continue
+    return dead
 
 
 def is_better(evaluation: Mapping[str, Any], best: Mapping[str, Any] | None) -> bool:
