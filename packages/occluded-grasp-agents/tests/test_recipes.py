@@ -65,3 +65,26 @@ def test_the_run_records_the_resolved_recipe(tmp_path: Path) -> None:
     saved = json.loads((tmp_path / "run" / "config.json").read_text())
     assert saved["recipe"] == "side" and saved["updates_per_step"] == RECIPES["side"]["updates_per_step"]
     assert saved["eval_episodes"] == 1  # the flag over the recipe's 20
+
+
+def test_recipe_evaluations_use_seeds_apart_from_the_reported_ones(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from agent_helpers import train
+
+    import occluded_grasp_agents.trainer as trainer_module
+    from occluded_grasp_agents.evaluate import EVAL_SEED_BASE
+
+    for name in ("ground", "side"):
+        base = RECIPES[name]["eval_seed_base"]
+        assert base >= EVAL_SEED_BASE + 100_000  # far from the 100 (or more) reported episodes
+    seen: list[int] = []
+    real = trainer_module.run_episodes
+
+    def spy(*args: object, seed_base: int, **kwargs: object) -> object:
+        seen.append(seed_base)
+        return real(*args, seed_base=seed_base, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(trainer_module, "run_episodes", spy)
+    train(tmp_path / "run", total_steps=40, warmup_steps=40, eval_seed_base=2_000_000)
+    assert seen == [2_000_000]

@@ -117,6 +117,12 @@ class TrainConfig:
     seed: int = _f(0, "seed of torch, the envs and ADR")
     eval_interval: int = _f(4000, "env steps between deterministic evaluations (0: only at the end)")
     eval_episodes: int = _f(10, "episodes per evaluation")
+    eval_seed_base: int = _f(
+        1_000_000,
+        "reset seeds of the training evaluations: eval_seed_base + i; the recipes use 2,000,000, "
+        "so the evaluations that pick best_policy/ never see the 100 episodes (1,000,000 + i) "
+        "that occluded-grasp-eval reports",
+    )
     checkpoint_minutes: float = _f(5.0, "wall-clock minutes between training-state checkpoints")
     threads: int = _f(0, "torch CPU threads (0: torch's default)")
     progress: bool = _f(True, "show a progress bar")
@@ -188,6 +194,7 @@ class TrainConfig:
             ),
             (self.eval_interval >= 0, f"eval_interval={self.eval_interval} must be >= 0"),
             (self.eval_episodes >= 1, f"eval_episodes={self.eval_episodes} must be >= 1"),
+            (self.eval_seed_base >= 0, f"eval_seed_base={self.eval_seed_base} must be >= 0"),
             (self.checkpoint_minutes > 0, f"checkpoint_minutes={self.checkpoint_minutes} must be > 0"),
             (self.threads >= 0, f"threads={self.threads} must be >= 0"),
             (all(isinstance(k, str) for k in self.env_kwargs), "env_kwargs must be a JSON object"),

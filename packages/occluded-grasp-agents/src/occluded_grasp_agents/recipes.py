@@ -19,8 +19,9 @@ from occluded_grasp_agents.config import TrainConfig, parse_config_arguments
 from occluded_grasp_env import ENV_IDS
 
 #: The settings shared by the tuned recipes: 20-episode evaluations (a 90 % threshold on 10
-#: episodes is too coarse) and a buffer that a 60k-step run never overwrites.
-_MEASURED: Final[dict[str, Any]] = {"eval_episodes": 20, "buffer_size": 200_000}
+#: episodes is too coarse) on seeds disjoint from the 100 that ``occluded-grasp-eval`` reports
+#: (so the checkpoint choice never sees them), and a buffer that a 60k-step run never overwrites.
+_MEASURED: Final[dict[str, Any]] = {"eval_episodes": 20, "eval_seed_base": 2_000_000, "buffer_size": 200_000}
 
 RECIPES: Final[dict[str, dict[str, Any]]] = {
     # TrainConfig's own defaults: one update per env step. Learns neither Ground nor Side in 60k

@@ -413,7 +413,14 @@ class Trainer:
         p, cfg = self.progress, self.config
         ranges = self.adr.ranges() if self.adr is not None else {}
         start = time.perf_counter()
-        results = run_episodes(self.act, cfg.env_id, cfg.env_kwargs, cfg.eval_episodes, ranges=ranges)
+        results = run_episodes(
+            self.act,
+            cfg.env_id,
+            cfg.env_kwargs,
+            cfg.eval_episodes,
+            seed_base=cfg.eval_seed_base,
+            ranges=ranges,
+        )
         summary = summarize(results)
         p.last_eval = {
             "env_steps": p.env_steps,
