@@ -1,0 +1,69 @@
+"""One markdown row per run of recipe screens, from the runs' CSV logs (live runs or published copies).
+
+    python experiments/screen_table.py docs/results/recipes/NAME/seed-0 [...] [--label NAME=LABEL ...]
+
+Columns: env steps logged, evaluations (success), first and count of successful training
+episodes that began at the task's start, best mean final reward of an evaluation, and, where
+the run used the start-state curriculum, the share of restarted training episodes (and how many
+of them succeeded). Assumes one training episode per logged batch (``--num-envs 1``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def read_csv(run: Path, name: str) -> list[tuple[int, float]]:
+    """``(env_step, value)`` rows of one scalar; published copies flatten ``group/name.csv``."""
+    group, scalar = name.split("/")
+    for path in (run / "logs" / "csv" / "scalars" / group / f"{scalar}.csv", run / f"{group}_{scalar}.csv"):
+        if path.is_file():
+            rows = [line.split(",") for line in path.read_text().split()]
+            return [(int(step), float(value)) for step, value in rows]
+    return []
+
+
+def row(run: Path, label: str) -> str:
+    evals = read_csv(run, "eval/success_rate")
+    rewards = read_csv(run, "eval/mean_final_reward")
+    train = read_csv(run, "train/train_success")
+    restarted = read_csv(run, "train/train_restarted")
+    steps = max((s for s, _ in train), default=0)
+    # With the curriculum, count the episodes that started from the task's start (one per batch).
+    was_restarted = {s: v > 0 for s, v in restarted}
+    successes = [s for s, v in train if v > 0 and not was_restarted.get(s, False)]
+    restarted_successes = sum(1 for s, v in train if v > 0 and was_restarted.get(s, False))
+    best = max(rewards, key=lambda r: r[1]) if rewards else None
+    series = ", ".join(f"{100 * v:.0f}" for _, v in evals)
+    cells = [
+        label,
+        f"{steps:,}",
+        f"{series} %" if evals else "—",
+        f"{successes[0]:,}" if successes else "none",
+        str(len(successes)),
+        f"{best[1]:.2f} ({best[0] // 1000}k)" if best else "—",
+        f"{sum(v for _, v in restarted) / len(restarted):.0%} ({restarted_successes} successful)"
+        if restarted
+        else "—",
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", type=Path, nargs="+")
+    parser.add_argument("--label", action="append", default=[], help="RUN=LABEL for the first column")
+    args = parser.parse_args()
+    labels = dict(item.split("=", 1) for item in args.label)
+    print(
+        "| run | env steps | evaluations (success, every 4k) | first successful training episode "
+        "from the start | successful ones from the start | best eval final reward | restarted episodes |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for run in args.runs:
+        print(row(run, labels.get(str(run), str(run))))
+
+
+if __name__ == "__main__":
+    main()
