@@ -103,26 +103,30 @@ class WorldStepper:
         # Views into each world's MjData, made once per step: gathering them is one np.stack each.
         views = _StateViews(datas, site, arm)
         ctrl_views = [d.ctrl[_as_slice(c)] for d, c in zip(datas, ctrl_index, strict=True)]
+        # Per world, everything a tick passes to MuJoCo, bound once: the loop then only calls.
+        jac_rows = [(jac[w, :3], jac[w, 3:]) for w in range(n)]
+        torque_rows = [torques[w] for w in range(n)]
+
+        step1, step2, step, jac_site = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step, mujoco.mj_jacSite
 
         def kinematics(chunk: range) -> None:
             for w in chunk:
                 if current:
-                    mujoco.mj_step1(models[w], datas[w])
-                mujoco.mj_jacSite(models[w], datas[w], jac[w, :3], jac[w, 3:], site[w])
+                    step1(models[w], datas[w])
+                jac_site(models[w], datas[w], *jac_rows[w], site[w])
 
         def advance(chunk: range) -> None:
             for w in chunk:
                 model, data = models[w], datas[w]
-                ctrl_views[w][:] = torques[w]
+                ctrl_views[w][:] = torque_rows[w]
                 if current:
-                    mujoco.mj_step2(model, data)
+                    step2(model, data)
                     if extra:
-                        mujoco.mj_step(model, data, nstep=extra)
+                        step(model, data, extra)
+                    step1(model, data)
                 else:
-                    mujoco.mj_step(model, data, nstep=extra + 1)
-                if current:
-                    mujoco.mj_step1(model, data)
-                mujoco.mj_jacSite(model, data, jac[w, :3], jac[w, 3:], site[w])
+                    step(model, data, extra + 1)
+                jac_site(model, data, *jac_rows[w], site[w])
 
         # As OccludedGraspEnv._simulate: with "current" kinematics each update reads mj_step1's
         # results for the state it acts on, and the step ends with one more mj_step1 (what the
