@@ -54,7 +54,8 @@ def run(env: Any, steps: int, num_envs: int, record: list[Any] | None = None) ->
     elapsed = 0.0
     for step in range(steps):
         actions = push_actions(obs, step, num_envs)
-        starts = [(e.model, e.data.qpos.copy(), e.data.qvel.copy(), e.data.act.copy()) for e in env.envs]
+        if record is not None:
+            starts = [(e.model, e.data.qpos.copy(), e.data.qvel.copy(), e.data.act.copy()) for e in env.envs]
         start = time.perf_counter()
         obs, *_ = env.step(actions)
         elapsed += time.perf_counter() - start
@@ -92,18 +93,6 @@ def gymnasium_vector(num_envs: int, mode: str) -> Any:
     return gymnasium.make_vec(ENV_ID, num_envs=num_envs, vectorization_mode=mode)
 
 
-def run_gymnasium(env: Any, steps: int, num_envs: int) -> float:
-    obs, _ = env.reset(seed=0)
-    elapsed = 0.0
-    for step in range(steps):
-        actions = push_actions(obs, step, num_envs)
-        start = time.perf_counter()
-        obs, *_ = env.step(actions)
-        elapsed += time.perf_counter() - start
-    env.close()
-    return steps * num_envs / elapsed
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -124,8 +113,8 @@ def main() -> None:
         samples["batched_1"].append(run(batched(n, 1), steps, n, record=states))
         samples["floor"].append(floor(states))
         samples["batched_2"].append(run(batched(n, 2), steps, n))
-        samples["sync"].append(run_gymnasium(gymnasium_vector(n, "sync"), steps, n))
-        samples["async"].append(run_gymnasium(gymnasium_vector(n, "async"), steps, n))
+        samples["sync"].append(run(gymnasium_vector(n, "sync"), steps, n))
+        samples["async"].append(run(gymnasium_vector(n, "async"), steps, n))
     medians = {k: float(np.median(v)) for k, v in samples.items()}
     ratios = {
         "batched_1_over_floor": float(np.median(np.array(samples["batched_1"]) / np.array(samples["floor"]))),

@@ -23,6 +23,8 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from occluded_grasp_env.scene import _contiguous
+
 if TYPE_CHECKING:
     from occluded_grasp_env.env import OccludedGraspEnv
 
@@ -102,7 +104,10 @@ class WorldStepper:
         work = self._chunks(n)
         # Views into each world's MjData, made once per step: gathering them is one np.stack each.
         views = _StateViews(datas, site, arm)
-        ctrl_views = [d.ctrl[_as_slice(c)] for d, c in zip(datas, ctrl_index, strict=True)]
+        # A slice gives a view to write through (a fancy index would write into a copy).
+        ctrl_views = [
+            d.ctrl[_contiguous([int(a) for a in c])] for d, c in zip(datas, ctrl_index, strict=True)
+        ]
         # Per world, everything a tick passes to MuJoCo, bound once: the loop then only calls.
         jac_rows = [(jac[w, :3], jac[w, 3:]) for w in range(n)]
         torque_rows = [torques[w] for w in range(n)]
@@ -157,13 +162,6 @@ class _StateViews:
         np.stack(self._qvel, out=self.qvel)
         np.stack(self._bias, out=self.bias)
         return self.pos, self.rot.reshape(-1, 3, 3), self.qvel, self.bias
-
-
-def _as_slice(index: np.ndarray) -> slice | np.ndarray:
-    """A contiguous index array as a slice, so that indexing with it gives a view."""
-    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
-        return slice(int(index[0]), int(index[0]) + index.size)
-    return index
 
 
 def _impedance_torques(
