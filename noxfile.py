@@ -31,6 +31,7 @@ TOOLS = [str(ROOT / folder) for folder in ("scripts", "benchmarks", "experiments
 TEST_EXTRAS = [
     *("pytest", "hypothesis", "stable-baselines3", "build", "twine", "rliable"),
     *("wandb", "mlflow-skinny"),  # the optional loggers, which the tests run offline
+    "ray",  # the cluster mode, which the tests run on a local Ray
 ]
 #: The README's test command runs on this Python; ``smoke`` checks the wheels on the others.
 MAIN_PYTHON = "3.11"

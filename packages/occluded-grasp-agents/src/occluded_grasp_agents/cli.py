@@ -23,6 +23,7 @@ from occluded_grasp_agents.goal_sweep import check_goals, check_labels, plot_swe
 from occluded_grasp_agents.io import read_json, write_json
 from occluded_grasp_agents.plot import plot_runs
 from occluded_grasp_agents.policy import LoadedPolicy, load_policy
+from occluded_grasp_agents.ray_support import check_ray_address
 from occluded_grasp_agents.recipes import config_from_argv, describe_recipes
 from occluded_grasp_agents.sweep import parse_seeds, run_sweep
 from occluded_grasp_agents.trainer import Trainer, describe
@@ -239,6 +240,18 @@ def sweep_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", default="0-4", help="seeds, e.g. 0-4 or 0,2,7")
     parser.add_argument("--parallel", type=int, default=1, help="runs at a time (local processes)")
     parser.add_argument(
+        "--ray-address",
+        default="",
+        help="run each seed as a Ray task instead (the ray extra): local (start Ray here), auto (the "
+        "cluster on this machine) or HOST:PORT; as many run at once as the cluster has CPUs for",
+    )
+    parser.add_argument(
+        "--ray-retries",
+        type=int,
+        default=3,
+        help="with --ray-address: times a run whose worker was lost is retried from its checkpoint",
+    )
+    parser.add_argument(
         "--report-only",
         action="store_true",
         help="train nothing: summarise the runs as their last checkpoints left them (a sweep stopped early)",
@@ -249,7 +262,22 @@ def sweep_main(argv: list[str] | None = None) -> int:
     _environment()
     try:
         seeds = parse_seeds(args.seeds)
-        summary = run_sweep(args.out, seeds, train_args, parallel=args.parallel, train=not args.report_only)
+        if args.ray_address:
+            check_ray_address(args.ray_address)
+            if args.parallel != 1:
+                raise ValueError(
+                    f"--parallel {args.parallel} is for local runs; with --ray-address the cluster's "
+                    "free CPUs decide how many run at once"
+                )
+        summary = run_sweep(
+            args.out,
+            seeds,
+            train_args,
+            parallel=args.parallel,
+            train=not args.report_only,
+            ray_address=args.ray_address,
+            ray_retries=args.ray_retries,
+        )
     except (ValueError, ImportError) as err:
         parser.error(str(err))
     except RuntimeError as err:

@@ -12,11 +12,15 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from occluded_grasp_agents.devices import check_device_name
+from occluded_grasp_agents.ray_support import check_ray_address
+
 #: The largest entropy a tanh-squashed action dimension can have (uniform on [-1, 1]); the
 #: temperature grows without bound when asked for more.
 MAX_ENTROPY_PER_DIM = math.log(2.0)
 #: Settings a resumed run may change: they decide how long and how visibly it runs, not what.
-RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes", "logger")
+#: (The device and the Ray address too: a run started on a GPU or a cluster may go on elsewhere.)
+RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes", "logger", "device", "ray_address")
 #: What ``--logger`` may name (see ``loggers.py``).
 LOGGERS = ("csv", "tensorboard", "wandb", "mlflow")
 
@@ -114,6 +118,12 @@ class TrainConfig:
         "with --collectors > 1: sync (every batch from all workers with the current weights: "
         "repeatable) or async (each batch from whichever worker is done: not repeatable)",
     )
+    ray_address: str = _f(
+        "",
+        "collect on Ray (the ray extra): --collectors remote collectors with --num-envs envs each, "
+        "one CPU each; local (start Ray here), auto (the cluster on this machine) or HOST:PORT; "
+        "empty: no Ray",
+    )
     seed: int = _f(0, "seed of torch, the envs and ADR")
     eval_interval: int = _f(4000, "env steps between deterministic evaluations (0: only at the end)")
     eval_episodes: int = _f(10, "episodes per evaluation")
@@ -125,6 +135,11 @@ class TrainConfig:
     )
     checkpoint_minutes: float = _f(5.0, "wall-clock minutes between training-state checkpoints")
     threads: int = _f(0, "torch CPU threads (0: torch's default)")
+    device: str = _f(
+        "auto",
+        "where the networks, losses, optimizer and replay buffer live: auto (CUDA if available), "
+        "cpu, cuda or cuda:N; collection and evaluation stay on CPU",
+    )
     progress: bool = _f(True, "show a progress bar")
     logger: str = _f(
         "csv,tensorboard",
@@ -177,9 +192,11 @@ class TrainConfig:
                 f"collector_mode={self.collector_mode!r}; allowed: ['sync', 'async']",
             ),
             (
-                self.collectors == 1 or (self.adr == "none" and self.restart_prob == 0.0),
-                f"collectors={self.collectors} runs the envs in worker processes, which ADR and the "
-                f"start-state curriculum cannot reach yet: use --collectors 1 with adr={self.adr!r}, "
+                (self.collectors == 1 and not self.ray_address)
+                or (self.adr == "none" and self.restart_prob == 0.0),
+                f"collectors={self.collectors}, ray_address={self.ray_address!r} runs the envs in "
+                "other processes, which ADR and the start-state curriculum cannot reach yet: use "
+                f"--collectors 1 without --ray-address with adr={self.adr!r}, "
                 f"restart_prob={self.restart_prob}",
             ),
             (0.0 <= self.restart_prob < 1.0, f"restart_prob={self.restart_prob} must be in [0, 1)"),
@@ -201,6 +218,12 @@ class TrainConfig:
         ]
         try:
             parse_loggers(self.logger)
+        except ValueError as err:
+            checks.append((False, str(err)))
+        try:
+            check_device_name(self.device)
+            if self.ray_address:
+                check_ray_address(self.ray_address)
         except ValueError as err:
             checks.append((False, str(err)))
         if self.direct_loss and self.vmap_critics:

@@ -50,19 +50,24 @@ class _WrapSafeHERReplayBuffer(HERReplayBuffer):
 
 
 def make_replay_buffer(
-    capacity: int, batch_size: int, her_ratio: float, weights: RewardWeights
+    capacity: int,
+    batch_size: int,
+    her_ratio: float,
+    weights: RewardWeights,
+    device: torch.device | str = "cpu",
 ) -> HERReplayBuffer:
     """A "future"-strategy HER buffer; the first ``her_ratio`` of each batch is relabelled.
 
     ``achieved_goal_key=("next", "achieved_goal")``: the reward of a transition depends on the
-    state it leads to, and TorchRL's default would draw the goal one step early.
+    state it leads to, and TorchRL's default would draw the goal one step early. The storage
+    (and so the relabelling) lives on ``device``, the learner's.
     """
     return _WrapSafeHERReplayBuffer(
         make_reward_fn(weights),
         her_ratio=her_ratio,
         strategy="future",
         achieved_goal_key=ACHIEVED_GOAL_KEY,
-        storage=LazyTensorStorage(capacity),
+        storage=LazyTensorStorage(capacity, device=device),
         batch_size=batch_size,
     )
 

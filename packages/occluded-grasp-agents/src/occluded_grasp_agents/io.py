@@ -65,12 +65,13 @@ def read_json(path: Path) -> Any:
 
 
 def save_tensors(path: Path, tensors: Mapping[str, torch.Tensor]) -> None:
-    """safetensors file of contiguous, unshared copies (safetensors refuses shared storage).
+    """safetensors file of contiguous, unshared CPU copies (safetensors refuses shared storage;
+    CPU, so that weights trained on a GPU load anywhere).
 
     safetensors writes through a private (0600) temporary file; like ``write_json``, the
     result gets the usual umask-based mode, so shipped weights are readable like any file.
     """
-    save_file({k: v.detach().clone().contiguous() for k, v in tensors.items()}, str(path))
+    save_file({k: v.detach().cpu().clone().contiguous() for k, v in tensors.items()}, str(path))
     os.chmod(path, 0o666 & ~_umask())
 
 

@@ -12,6 +12,7 @@ with a stratified-bootstrap 95 % interval, from ``rliable``) and ``DIR/curves.pn
 
 from __future__ import annotations
 
+import functools
 import math
 import shlex
 import statistics
@@ -29,6 +30,7 @@ import numpy as np
 from occluded_grasp_agents.config import TrainConfig
 from occluded_grasp_agents.io import atomic_path, read_json, write_json
 from occluded_grasp_agents.machine import describe_machine
+from occluded_grasp_agents.ray_sweep import run_on_ray
 from occluded_grasp_agents.recipes import config_from_argv
 from occluded_grasp_agents.training_state import STATE_DIR, STATE_FILE
 
@@ -217,6 +219,47 @@ def plot_sweep(out: Path, rows: Mapping[int, Sequence[dict[str, Any]]]) -> None:
     plt.close(fig)
 
 
+@dataclass(frozen=True)
+class RunOutcome:
+    """What one seed's run left: its exit code, evaluation rows, and whether it is finished."""
+
+    seed: int
+    code: int
+    history: list[dict[str, Any]]
+    finished: bool
+
+
+def run_seed(
+    out: Path,
+    seed: int,
+    train_args: Sequence[str],
+    log: Callable[[str], None] = print,
+    child_setup: Callable[[], None] | None = None,
+) -> RunOutcome:
+    """Start, resume or skip one seed's run in ``out/seed-<s>/`` (its output in ``train.log``).
+
+    ``child_setup`` runs in the training process before it starts (the Ray tasks use it to
+    tie the run's life to theirs).
+    """
+    folder = run_folder(out, seed)
+    total_steps = requested(train_args).total_steps
+    code = 0
+    if is_finished(folder, total_steps):
+        log(f"seed {seed}: finished before, skipped")
+    else:
+        command = train_command(out, seed, train_args)
+        folder.mkdir(parents=True, exist_ok=True)
+        log(f"seed {seed}: {shlex.join(command[3:])}")
+        with open(folder / "train.log", "a") as handle:
+            code = subprocess.run(
+                command, stdout=handle, stderr=subprocess.STDOUT, check=False, preexec_fn=child_setup
+            ).returncode
+        outcome = "done" if code == 0 else f"failed with exit code {code}, see {folder / 'train.log'}"
+        log(f"seed {seed}: {outcome}")
+    history = histories(out, [seed])[seed]
+    return RunOutcome(seed, code, history, is_finished(folder, total_steps))
+
+
 def run_sweep(
     out: Path,
     seeds: Sequence[int],
@@ -224,42 +267,48 @@ def run_sweep(
     *,
     parallel: int = 1,
     train: bool = True,
+    ray_address: str = "",
+    ray_retries: int = 3,
     log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """Run (or resume) every seed's training, then write the summary and the plot.
 
-    ``train=False`` only summarises the runs as their last checkpoints left them (a sweep stopped
-    early); ``summary.json`` then says so (``complete``) and each seed's ``last_eval_steps``.
+    The runs are local processes, ``parallel`` at a time, or with ``ray_address`` Ray tasks on a
+    cluster (see ``ray_sweep``), each retried up to ``ray_retries`` times from its checkpoint if
+    its worker is lost. ``train=False`` only summarises the runs as their last checkpoints left
+    them (a sweep stopped early); ``summary.json`` then says so (``complete``) and each seed's
+    ``last_eval_steps``.
     """
     if parallel < 1:
         raise ValueError(f"--parallel {parallel}: must be >= 1")
+    if ray_retries < 0:
+        raise ValueError(f"--ray-retries {ray_retries}: must be >= 0")
     check_train_args(train_args)
-    total_steps = requested(train_args).total_steps
+    config = requested(train_args)
     out.mkdir(parents=True, exist_ok=True)
-
-    def one(seed: int) -> int:
-        folder = run_folder(out, seed)
-        if is_finished(folder, total_steps):
-            log(f"seed {seed}: finished before, skipped")
-            return 0
-        command = train_command(out, seed, train_args)
-        folder.mkdir(parents=True, exist_ok=True)
-        log(f"seed {seed}: {shlex.join(command[3:])}")
-        with open(folder / "train.log", "a") as handle:
-            code = subprocess.run(command, stdout=handle, stderr=subprocess.STDOUT, check=False).returncode
-        outcome = "done" if code == 0 else f"failed with exit code {code}, see {folder / 'train.log'}"
-        log(f"seed {seed}: {outcome}")
-        return code
-
-    if train:
-        with ThreadPoolExecutor(max_workers=parallel) as pool:
-            codes = dict(zip(seeds, pool.map(one, seeds), strict=True))
-        failed = [seed for seed, code in codes.items() if code != 0]
+    if not train:
+        rows = histories(out, seeds)
+        finished = {seed: is_finished(run_folder(out, seed), config.total_steps) for seed in seeds}
+    else:
+        if ray_address:
+            one_run = functools.partial(run_seed, out, train_args=list(train_args))
+            cpus = max(1, config.threads) * max(1, config.collectors)
+            outcomes = run_on_ray(
+                one_run, seeds, address=ray_address, retries=ray_retries, cpus_per_run=cpus, log=log
+            )
+        else:
+            with ThreadPoolExecutor(max_workers=parallel) as pool:
+                outcomes = list(pool.map(lambda seed: run_seed(out, seed, train_args, log), seeds))
+        failed = [o.seed for o in outcomes if o.code != 0]
         if failed:
             raise RuntimeError(f"seeds {failed} failed; their train.log says why (rerun the sweep to resume)")
-    rows = histories(out, seeds)
+        rows = {o.seed: o.history for o in outcomes}
+        finished = {o.seed: o.finished for o in outcomes}
+        for seed, history in rows.items():  # runs on other nodes' disks: keep what they reported
+            if history and not (run_folder(out, seed) / "history.json").is_file():
+                write_json(run_folder(out, seed) / "history.json", history)
     summary = summarize_sweep(out, train_args, rows)
-    summary["complete"] = all(is_finished(run_folder(out, seed), total_steps) for seed in seeds)
+    summary["complete"] = all(finished.values())
     write_json(out / SUMMARY_FILE, summary)
     plot_sweep(out, rows)
     return summary

@@ -31,6 +31,7 @@ from torchrl.weight_update import SharedMemWeightSyncScheme
 from occluded_grasp_agents.adr import ADR, Rounds, load_adr_config
 from occluded_grasp_agents.checkpoint import critic_state_dict, save_policy_checkpoint
 from occluded_grasp_agents.config import RUNTIME_SETTINGS, TrainConfig, parse_loggers
+from occluded_grasp_agents.devices import resolve_device
 from occluded_grasp_agents.direct_loss import DirectSACLoss
 from occluded_grasp_agents.envs import WorkerEnv, curriculum_of, make_training_env, set_ranges
 from occluded_grasp_agents.evaluate import run_episodes, summarize
@@ -40,6 +41,7 @@ from occluded_grasp_agents.loggers import close_loggers, open_loggers
 from occluded_grasp_agents.loss import ClampedTargetSACLoss
 from occluded_grasp_agents.machine import describe_machine
 from occluded_grasp_agents.models import NetworkSpec, make_actor, make_critic
+from occluded_grasp_agents.ray_support import make_ray_collector
 from occluded_grasp_agents.training_state import (
     LOG_DIR,
     STATE_DIR,
@@ -100,6 +102,7 @@ class Trainer:
         if config.threads:
             torch.set_num_threads(config.threads)
         torch.manual_seed(config.seed)
+        self.device = resolve_device(config.device)
 
         # --- environments and collector ----------------------------------------------------
         probe = gymnasium.make(config.env_id, **config.env_kwargs)
@@ -132,10 +135,12 @@ class Trainer:
         self.curriculum = curriculum_of(self.env)
 
         # --- model and loss ----------------------------------------------------------------
-        self.actor = make_actor(self.spec)
+        # The modules go to the device before the loss takes their parameters (it keeps those,
+        # and the actor the collector reads is this one on CPU).
+        self.actor = make_actor(self.spec).to(self.device)
         self.loss = ClampedTargetSACLoss(
             actor_network=self.actor,
-            qvalue_network=make_critic(self.spec),
+            qvalue_network=make_critic(self.spec).to(self.device),
             num_qvalue_nets=2,
             loss_function=config.loss_function,
             alpha_init=1.0,
@@ -150,6 +155,9 @@ class Trainer:
             DirectSACLoss(self.loss) if config.direct_loss else self.loss
         )
         self.target_update = SoftUpdate(self.loss, tau=config.tau)
+        #: The actor the envs run: on CPU with MuJoCo; a copy of the learner's actor, refreshed
+        #: before every batch, when the learner is on another device.
+        self.collection_actor = self.actor if self.device.type == "cpu" else make_actor(self.spec)
         #: What evaluations and checkpoints run: an average of the actor over recent updates
         #: (steadier than the live actor, whose deterministic policy can swing between updates).
         self.averaged_actor = (
@@ -170,7 +178,7 @@ class Trainer:
 
         # --- buffer -------------------------------------------------------------------------
         self.buffer = make_replay_buffer(
-            config.buffer_size, config.batch_size, config.her_ratio, self.weights
+            config.buffer_size, config.batch_size, config.her_ratio, self.weights, device=self.device
         )
         self.state = TrainingState(
             config,
@@ -245,7 +253,8 @@ class Trainer:
         Workers: ``MultiSyncCollector`` (each batch waits for every worker; the weights are pushed
         and the workers seeded before each batch, so a run repeats exactly) or
         ``MultiAsyncCollector`` (each batch is one worker's, collected with whatever weights it
-        had then: faster where collection is slow, not repeatable).
+        had then: faster where collection is slow, not repeatable). With ``ray_address``, the same
+        two modes on TorchRL's ``RayCollector``: ``collectors`` remote collectors on the cluster.
         """
         cfg = self.config
         common: dict[str, Any] = {
@@ -254,22 +263,33 @@ class Trainer:
             "init_random_frames": random_frames,
             "exploration_type": ExplorationType.RANDOM,
         }
-        if cfg.collectors == 1:
+        if cfg.collectors == 1 and not cfg.ray_address:
             return Collector(
                 self.env,
-                self.actor,
+                self.collection_actor,
                 frames_per_batch=self.batch_frames,
                 auto_register_policy_transforms=False,  # the policy is memoryless: no InitTracker
                 **common,
             )
         factories = [WorkerEnv(cfg.env_id, cfg.env_kwargs, cfg.num_envs)] * cfg.collectors
+        if cfg.ray_address:
+            return make_ray_collector(
+                factories,
+                self.collection_actor,
+                address=cfg.ray_address,
+                frames_per_batch=self.batch_frames
+                if cfg.collector_mode == "sync"
+                else MAX_EPISODE_STEPS * cfg.num_envs,
+                random_frames=random_frames,
+                sync=cfg.collector_mode == "sync",
+            )
         # Workers keep their own copy of the weights, replaced only when pushed before a batch:
         # an asynchronous worker never reads weights halfway through an optimizer step.
         common["weight_sync_schemes"] = {"policy": SharedMemWeightSyncScheme(atomic=True)}
         if cfg.collector_mode == "sync":
             return MultiSyncCollector(
                 factories,
-                self.actor,
+                self.collection_actor,
                 frames_per_batch=self.batch_frames,
                 update_at_each_batch=True,
                 cat_results="stack",
@@ -277,7 +297,7 @@ class Trainer:
             )
         return MultiAsyncCollector(
             factories,
-            self.actor,
+            self.collection_actor,
             frames_per_batch=MAX_EPISODE_STEPS * cfg.num_envs,
             update_at_each_batch=True,
             **common,
@@ -289,7 +309,15 @@ class Trainer:
         pipe, an EOF or its own error, depending on what the main process was doing)."""
         try:
             yield
-        except (EOFError, BrokenPipeError, ConnectionError, RuntimeError) as err:
+        except Exception as err:
+            if self.config.ray_address and _is_lost_ray_actor(err):
+                raise RuntimeError(
+                    f"a Ray collector actor died ({type(err).__name__}); the run stopped at "
+                    f"{self.progress.env_steps} env steps. Continue from its last checkpoint with: "
+                    f"occluded-grasp-train --resume {self.out}"
+                ) from err
+            if not isinstance(err, (EOFError, BrokenPipeError, ConnectionError, RuntimeError)):
+                raise
             dead = _dead_workers(getattr(self.collector, "procs", []))
             # TorchRL closes every worker once it finds a dead one, and names it in its error.
             dead += re.findall(r"worker \d+ \(exit code -?\d+\)", str(err))
@@ -305,7 +333,9 @@ class Trainer:
         """Add this machine to ``machines.json``: a resumed run may continue on another CPU."""
         path = self.out / MACHINES_FILE
         machines = read_json(path) if appending and path.is_file() else []
-        machines.append({"env_steps": self.progress.env_steps, **describe_machine()})
+        machines.append(
+            {"env_steps": self.progress.env_steps, "device": str(self.device), **describe_machine()}
+        )
         write_json(path, machines)
 
     def _collect_and_learn(self, iterator: Any) -> dict[str, float]:
@@ -321,12 +351,14 @@ class Trainer:
         # Seeds per batch (not a running RNG) make every episode reproducible after a resume.
         # Asynchronous workers are collecting already: they are seeded once and keep their streams.
         start = time.perf_counter()
+        self._refresh_collection_actor()
         # One-sample policy inference only loses to thread wake-ups; threads help the updates.
         threads = torch.get_num_threads()
         torch.set_num_threads(1)
         try:
             with self._naming_dead_workers():
-                if cfg.collectors == 1 or cfg.collector_mode == "sync" or not self._async_seeded:
+                in_process = cfg.collectors == 1 and not cfg.ray_address
+                if in_process or cfg.collector_mode == "sync" or not self._async_seeded:
                     self.collector.set_seed(cfg.seed * 1_000_003 + p.batches * cfg.num_envs * cfg.collectors)
                     self._async_seeded = True
                 batch = next(iterator)
@@ -372,6 +404,15 @@ class Trainer:
                 out[key] = float(np.mean([loss[key] for loss in losses]))
         return out
 
+    def _refresh_collection_actor(self) -> None:
+        """Copy the learner's actor weights into the CPU actor that collects (if it is another)."""
+        if self.collection_actor is not self.actor:
+            with torch.no_grad():
+                for mine, theirs in zip(
+                    self.collection_actor.parameters(), self.actor.parameters(), strict=True
+                ):
+                    mine.copy_(theirs)
+
     # --- the update ---------------------------------------------------------------------------
 
     def update(self, sample: TensorDictBase) -> dict[str, float]:
@@ -381,7 +422,7 @@ class Trainer:
         trainable parameters (the actor loss uses detached critic parameters, the critic target
         is computed without gradients), so one backward pass gives each its own gradient.
         """
-        td = self.loss_forward(sample)
+        td = self.loss_forward(sample.to(self.device))
         total = td["loss_actor"] + td["loss_qvalue"] + td["loss_alpha"]
         self.optimizer.zero_grad(set_to_none=True)
         torch.autograd.backward(total)
@@ -404,9 +445,9 @@ class Trainer:
         """The evaluated actor, deterministic, on one Gymnasium observation."""
         td = TensorDict(
             {k: torch.as_tensor(observation[k], dtype=torch.float32) for k in ("observation", "desired_goal")}
-        )
+        ).to(self.device)
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-            action: np.ndarray = self.policy_actor(td)["action"].numpy().astype(np.float64)
+            action: np.ndarray = self.policy_actor(td)["action"].cpu().numpy().astype(np.float64)
         return action
 
     def _evaluate(self) -> None:
@@ -523,6 +564,13 @@ class Trainer:
         self.state.load(source / STATE_DIR, WARM_START_SETTINGS, flag="--warm-start")
         self.progress.best_eval = None
         copy_logs(source, self.out)
+
+
+def _is_lost_ray_actor(err: BaseException) -> bool:
+    """Ray's error for an actor (here: a remote collector) whose process or node is gone."""
+    import ray
+
+    return isinstance(err, (ray.exceptions.RayActorError, ray.exceptions.ActorUnavailableError))
 
 
 def _dead_workers(procs: list[Any]) -> list[str]:
