@@ -16,6 +16,7 @@ nav:
   - Installation: installation.md
   - Environments: environments.md
   - Training: training.md
+  - Scaling out: scaling.md
   - Policy selection: selector.md
   - Results: results.md
   - Tutorials:

@@ -22,6 +22,24 @@ from occluded_grasp_agents.ray_support import check_ray_address
 ray = pytest.importorskip("ray")
 
 
+#: No test here may run longer than this (a hung Ray call fails the test instead of the suite).
+TEST_LIMIT_S = 240
+
+
+@pytest.fixture(autouse=True)
+def time_limit() -> Iterator[None]:
+    def expired(signum: int, frame: Any) -> None:
+        raise TimeoutError(f"a Ray test ran past {TEST_LIMIT_S} s")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(TEST_LIMIT_S)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+
+
 @pytest.fixture(scope="module")
 def local_ray() -> Iterator[Any]:
     """One local Ray for the module (as the docs' ``ray start --head``, two CPUs), shut down after."""
