@@ -179,14 +179,16 @@ def demo(session: nox.Session) -> None:
 @nox.session(python=MAIN_PYTHON)
 def bench(session: nox.Session) -> None:
     """Benchmarks (never in CI), written to docs/experiments/data: env throughput against the
-    physics floor (single and batched), the physics checks, and the training loop against bare
-    updates and env steps."""
-    install_project(session)
+    physics floor (single and batched), the physics checks, scale-out (collectors, Ray, sweeps),
+    and the training loop against bare updates and env steps."""
+    install_project(session, "ray", "rliable", "pandas<3")  # the scale-out sweeps need both
     out = ROOT / "docs" / "experiments" / "data"
     bench = ROOT / "benchmarks"
     session.run("python", str(bench / "bench_env.py"), "--json", str(out / "bench-env.json"), env=ENV)
     session.run("python", str(bench / "bench_vector.py"), "--json", str(out / "bench-vector.json"), env=ENV)
     session.run("python", str(bench / "check_physics.py"), env=ENV)
+    json_out = str(out / "bench-scaleout.json")
+    session.run("python", str(bench / "bench_scaleout.py"), "--json", json_out, env=ENV)
     for threads in ("1", "2"):
         json_out = str(out / f"bench-agents-{threads}-threads.json")
         session.run(
