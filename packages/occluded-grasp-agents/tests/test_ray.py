@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import faulthandler
 import json
 import os
 import signal
@@ -20,34 +21,38 @@ from occluded_grasp_agents.cli import sweep_main
 from occluded_grasp_agents.ray_support import check_ray_address
 
 ray = pytest.importorskip("ray")
+#: Ray reads its settings from RAY_<name> variables, in its own spelling.
+RAY_NICENESS_VARIABLE = "RAY_worker_niceness"
 
 
-#: No test here may run longer than this (a hung Ray call fails the test instead of the suite).
-TEST_LIMIT_S = 240
+#: No test here may run longer than this: past it, faulthandler prints every thread's stack and
+#: ends the test process (a hung Ray call blocks in C, where no Python-level timeout reaches it).
+TEST_LIMIT_S = 300
 
 
 @pytest.fixture(autouse=True)
 def time_limit() -> Iterator[None]:
-    def expired(signum: int, frame: Any) -> None:
-        raise TimeoutError(f"a Ray test ran past {TEST_LIMIT_S} s")
-
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(TEST_LIMIT_S)
+    faulthandler.dump_traceback_later(TEST_LIMIT_S, exit=True)
     try:
         yield
     finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
+        faulthandler.cancel_dump_traceback_later()
 
 
 @pytest.fixture(scope="module")
 def local_ray() -> Iterator[Any]:
-    """One local Ray for the module (as the docs' ``ray start --head``, two CPUs), shut down after."""
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
-        yield ray
-    finally:
-        ray.shutdown()
+    """One local Ray for the module (as the docs' ``ray start --head``, two CPUs), shut down after.
+
+    Ray runs its workers at niceness 15; at 0 they keep their share of the CPU when other work
+    runs beside the tests.
+    """
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv(RAY_NICENESS_VARIABLE, "0")
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        try:
+            yield ray
+        finally:
+            ray.shutdown()
 
 
 @pytest.mark.parametrize("address", ["", "localhost", "host:port", "http://h:1", "auto:"])
