@@ -18,7 +18,7 @@ from test_sweep import TINY
 
 from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.cli import sweep_main
-from occluded_grasp_agents.ray_support import check_ray_address
+from occluded_grasp_agents.ray_support import check_ray_address, local_init_kwargs
 
 ray = pytest.importorskip("ray")
 #: Ray reads its settings from RAY_<name> variables, in its own spelling.
@@ -48,7 +48,7 @@ def local_ray() -> Iterator[Any]:
     """
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv(RAY_NICENESS_VARIABLE, "0")
-        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        ray.init(num_cpus=2, **local_init_kwargs())  # no dashboard; not in a nox venv's TMPDIR
         try:
             yield ray
         finally:
@@ -151,3 +151,15 @@ def test_a_sweep_on_ray_retries_a_lost_workers_run_from_its_checkpoint(
         assert [row["env_steps"] for row in history] == list(range(40, total + 1, 40))
     with pytest.raises(SystemExit):  # --parallel is for local runs
         sweep_main(["--out", str(out), "--parallel", "2", "--ray-address", "auto", "--", *TINY])
+
+
+def test_ray_started_here_keeps_its_files_out_of_the_virtualenv(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ray refuses a temp dir inside the venv (its workers die at start and the caller waits)."""
+    import sys
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "gettempdir", lambda: str(Path(sys.prefix) / "tmp"))
+    assert local_init_kwargs()["_temp_dir"] == "/tmp/ray"
+    monkeypatch.setattr(tempfile, "gettempdir", lambda: str(Path(sys.prefix).parent / "elsewhere-tmp"))
+    assert "_temp_dir" not in local_init_kwargs()
+    assert local_init_kwargs()["include_dashboard"] is False

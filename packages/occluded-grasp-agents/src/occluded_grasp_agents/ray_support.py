@@ -11,7 +11,9 @@ from __future__ import annotations
 import contextlib
 import re
 import sys
+import tempfile
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 from typing import Any, Final
 
 from torchrl.collectors import Collector
@@ -37,6 +39,20 @@ def import_ray() -> Any:
     return ray
 
 
+def local_init_kwargs() -> dict[str, Any]:
+    """``ray.init`` arguments for a Ray started here: no dashboard, workers' output in Ray's logs.
+
+    Ray refuses a temp dir inside the virtualenv it runs from (nox sets ``TMPDIR`` there): its
+    workers then die at start while the caller waits for them forever. There, its files go to
+    ``/tmp/ray`` instead.
+    """
+    kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+    temp, venv = Path(tempfile.gettempdir()).resolve(), Path(sys.prefix).resolve()
+    if temp == venv or venv in temp.parents:
+        kwargs["_temp_dir"] = "/tmp/ray"
+    return kwargs
+
+
 def init_config(address: str) -> dict[str, Any]:
     """``ray.init`` arguments for ``address`` (``local`` starts Ray here, without its dashboard).
 
@@ -46,7 +62,7 @@ def init_config(address: str) -> dict[str, Any]:
     """
     check_ray_address(address)
     if address == "local":
-        return {"address": None, "include_dashboard": False, "log_to_driver": False}
+        return {"address": None, **local_init_kwargs()}
     return {"address": address, "log_to_driver": False}
 
 
