@@ -119,7 +119,7 @@ def loop(steps: int, warmup: int) -> list[dict[str, Any]]:
             updates = _csv_column(run, "updates")
         learning = [i for i, n in enumerate(updates) if n > 0]  # the batches after the warm-up
         seconds = sum(collect[i] + update[i] for i in learning)
-        row = {
+        row: dict[str, Any] = {
             "setup": label,
             "collectors": collectors,
             "env_steps_per_s": sum(frames[i] for i in learning) / seconds,
