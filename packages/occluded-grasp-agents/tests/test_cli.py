@@ -191,6 +191,8 @@ def test_goal_sweep_evaluates_each_goal(tmp_path: Path, capsys: pytest.CaptureFi
         (["ground", "--goals", "1.5", "--video", "x.mp4"], "a goal sweep (--goals) runs one per goal"),
         (["ground", "--episodes", "0"], "--episodes 0: must be >= 1"),
         (["ground", "--camera", "topview"], "invalid choice: 'topview'"),
+        (["ground", "--num-envs", "0"], "--num-envs 0: must be >= 1"),
+        (["ground", "--num-envs", "4", "--video", "x.mp4"], "--num-envs > 1 is for a plain evaluation"),
     ],
 )
 def test_eval_rejects_bad_arguments(

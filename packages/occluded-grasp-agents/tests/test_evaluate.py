@@ -55,3 +55,25 @@ def test_a_blow_up_is_recorded_and_never_a_success(monkeypatch: pytest.MonkeyPat
     summary = summarize(results)
     assert summary.physics_errors == 2 and summary.success_rate == 0.0 and summary.lift_rate == 0.0
     assert summary.to_json()["physics_errors"] == 2
+
+
+def test_episodes_in_the_vector_env_are_the_single_env_episodes(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Rounds of three worlds over five episodes (the last round with a spare world), one world
+    blowing up on its second step (then idling on a spare seed): the same results, to the bit,
+    as one env running the episodes one after the other."""
+    from occluded_grasp_agents import load_policy
+
+    blew_up = OccludedGraspEnv._blew_up
+
+    def blow_up_episode_1000001(self: OccludedGraspEnv, before: list[int]) -> bool:
+        return True if (self.np_random_seed == 1_000_001 and self._steps == 2) else blew_up(self, before)
+
+    monkeypatch.setattr(OccludedGraspEnv, "_blew_up", blow_up_episode_1000001)
+    policy = load_policy("side")
+    one = run_episodes(policy.act, policy.env_id, policy.env_kwargs, 5, lift=True)
+    batched = run_episodes(policy.act, policy.env_id, policy.env_kwargs, 5, lift=True, num_envs=3)
+    assert batched == one
+    assert [r.seed for r in one] == list(range(1_000_000, 1_000_005))
+    assert [r.physics_error for r in one] == [False, True, False, False, False]
+    with pytest.raises(ValueError, match="num_envs=0 must be an int >= 1"):
+        run_episodes(policy.act, policy.env_id, policy.env_kwargs, 5, num_envs=0)

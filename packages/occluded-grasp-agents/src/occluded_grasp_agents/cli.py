@@ -125,6 +125,12 @@ def eval_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, help="write the summary and every episode (or the sweep) here")
     parser.add_argument("--video", type=Path, help="write all episodes to this .mp4 or .gif")
     parser.add_argument("--camera", default="sideview", choices=CAMERAS, help="camera of the video")
+    parser.add_argument(
+        "--num-envs",
+        type=int,
+        default=1,
+        help="episodes at a time in the batched vector env (the same episodes; not with --video)",
+    )
     sweep_options = parser.add_argument_group("goal sweep")
     sweep_options.add_argument(
         "--goals", type=float, nargs="+", metavar="U", help="evaluate at each goal grasp u in [0, 4] in turn"
@@ -145,6 +151,12 @@ def eval_main(argv: list[str] | None = None) -> int:
         parser.error("--png, --compare and --labels belong to a goal sweep: give --goals too")
     if args.goals is not None and args.video is not None:
         parser.error("--video records one evaluation; a goal sweep (--goals) runs one per goal")
+    if args.num_envs < 1:
+        parser.error(f"--num-envs {args.num_envs}: must be >= 1")
+    if args.num_envs > 1 and (args.video is not None or args.goals is not None):
+        parser.error(
+            "--num-envs > 1 is for a plain evaluation (the vector env neither renders nor sweeps goals)"
+        )
     _environment()
     try:
         if args.goals is not None:
@@ -163,7 +175,14 @@ def _policy_and_env(args: argparse.Namespace) -> tuple[LoadedPolicy, str, dict[s
 def _evaluate(args: argparse.Namespace) -> int:
     policy, env_id, kwargs = _policy_and_env(args)
     results = run_episodes(
-        policy.act, env_id, kwargs, args.episodes, lift=args.lift, video=args.video, camera=args.camera
+        policy.act,
+        env_id,
+        kwargs,
+        args.episodes,
+        lift=args.lift,
+        video=args.video,
+        camera=args.camera,
+        num_envs=args.num_envs,
     )
     summary = summarize(results)
     low, high = summary.success_ci95

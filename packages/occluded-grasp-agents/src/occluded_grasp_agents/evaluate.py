@@ -128,18 +128,28 @@ def run_episodes(
     camera: str = "sideview",
     seed_base: int = EVAL_SEED_BASE,
     ranges: Mapping[str, tuple[float, float]] | None = None,
+    num_envs: int = 1,
 ) -> list[EpisodeResult]:
     """``episodes`` deterministic episodes with seeds ``seed_base + i``.
 
     ``ranges`` overrides randomization ranges (a curriculum's current ones) before the first reset.
+    ``num_envs > 1`` runs the episodes ``num_envs`` at a time in the batched vector env (the
+    physics of a round on its threads); world i seeded s is the single env seeded s, so the
+    results are the same episodes (no video there: the vector env does not render).
     """
     if episodes < 1:
         raise ValueError(f"episodes={episodes} must be >= 1")
+    if not (isinstance(num_envs, int) and num_envs >= 1):
+        raise ValueError(f"num_envs={num_envs!r} must be an int >= 1")
+    if num_envs > 1 and video is not None:
+        raise ValueError(f"video {video}: recording needs num_envs=1 (the vector env does not render)")
     if video is not None and Path(video).suffix.lower() not in VIDEO_SUFFIXES:
         raise ValueError(f"video {video}: the file name must end in one of {list(VIDEO_SUFFIXES)}")
     kwargs = dict(env_kwargs)
     if lift:
         kwargs["lift_at_end"] = True
+    if num_envs > 1:
+        return _run_batched(act, env_id, kwargs, episodes, lift, seed_base, ranges, num_envs)
     if video is not None:
         kwargs.update(render_mode="rgb_array", camera=camera, width=352, height=352)
     env = gymnasium.make(env_id, **kwargs)
@@ -159,4 +169,62 @@ def run_episodes(
         env.close()
     if video is not None:
         write_video(Path(video), frames)
+    return results
+
+
+def _run_batched(
+    act: ActFn,
+    env_id: str,
+    kwargs: Mapping[str, Any],
+    episodes: int,
+    lift: bool,
+    seed_base: int,
+    ranges: Mapping[str, tuple[float, float]] | None,
+    num_envs: int,
+) -> list[EpisodeResult]:
+    """``run_episodes`` on the vector env: rounds of ``num_envs`` episodes, stepped together.
+
+    A world whose episode ends early (a physics blow-up) is reset to a spare seed and stepped
+    on unread until its round ends; the last round's spare worlds run spare seeds too.
+    """
+    worlds = min(num_envs, episodes)
+    # Any: Gymnasium's VectorEnv.reset is typed for one int seed; ours (as Gymnasium's own vector
+    # envs at run time) takes one per world.
+    env: Any = gymnasium.make_vec(
+        env_id, num_envs=worlds, vectorization_mode="vector_entry_point", autoreset_mode="disabled", **kwargs
+    )
+    if ranges:
+        env.unwrapped.set_randomization_ranges(dict(ranges))
+    spare = seed_base + episodes  # seeds no reported episode uses
+    results: list[EpisodeResult] = []
+    try:
+        for first in range(0, episodes, worlds):
+            seeds = [first + w if first + w < episodes else None for w in range(worlds)]
+            obs, _ = env.reset(
+                seed=[seed_base + s if s is not None else spare + w for w, s in enumerate(seeds)]
+            )
+            ends: dict[int, EpisodeEnd] = {}
+            steps = np.zeros(worlds, dtype=np.int64)
+            while len(ends) < worlds:
+                # One call per world: a batched forward pass rounds differently from a single one
+                # (other matrix kernels), and the episodes would drift from the single env's.
+                actions = np.stack([act({k: v[w] for k, v in obs.items()}) for w in range(worlds)])
+                obs, rewards, terminated, truncated, infos = env.step(actions)
+                steps += 1
+                done = np.flatnonzero(terminated | truncated)
+                for w in (int(w) for w in done if int(w) not in ends):
+                    ends[w] = EpisodeEnd(
+                        seed=seed_base + first + w,
+                        steps=int(steps[w]),
+                        final_reward=float(rewards[w]),
+                        reset_info={},
+                        final_info={k: v[w] for k, v in infos.items() if not k.startswith("_")},
+                    )
+                if done.size and len(ends) < worlds:  # the worlds that ended early idle on spare seeds
+                    mask = np.zeros(worlds, dtype=bool)
+                    mask[done] = True
+                    obs, _ = env.reset(seed=[spare + w for w in range(worlds)], options={"reset_mask": mask})
+            results.extend(episode_result(ends[w], lift=lift) for w in range(worlds) if seeds[w] is not None)
+    finally:
+        env.close()
     return results
