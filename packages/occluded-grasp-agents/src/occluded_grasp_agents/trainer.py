@@ -247,6 +247,11 @@ class Trainer:
             close_loggers(self.loggers)
         return self.progress
 
+    @property
+    def collects_in_process(self) -> bool:
+        """Collection runs in this process (no worker processes, no Ray)."""
+        return self.config.collectors == 1 and not self.config.ray_address
+
     def _make_collector(self, random_frames: int) -> Any:
         """TorchRL's collector in this process, or ``collectors`` worker processes.
 
@@ -263,7 +268,7 @@ class Trainer:
             "init_random_frames": random_frames,
             "exploration_type": ExplorationType.RANDOM,
         }
-        if cfg.collectors == 1 and not cfg.ray_address:
+        if self.collects_in_process:
             return Collector(
                 self.env,
                 self.collection_actor,
@@ -272,25 +277,26 @@ class Trainer:
                 **common,
             )
         factories = [WorkerEnv(cfg.env_id, cfg.env_kwargs, cfg.num_envs)] * cfg.collectors
+        # A synchronous batch holds every worker's episodes; an asynchronous one, one worker's.
+        sync = cfg.collector_mode == "sync"
+        frames = self.batch_frames if sync else MAX_EPISODE_STEPS * cfg.num_envs
         if cfg.ray_address:
             return make_ray_collector(
                 factories,
                 self.collection_actor,
                 address=cfg.ray_address,
-                frames_per_batch=self.batch_frames
-                if cfg.collector_mode == "sync"
-                else MAX_EPISODE_STEPS * cfg.num_envs,
+                frames_per_batch=frames,
                 random_frames=random_frames,
-                sync=cfg.collector_mode == "sync",
+                sync=sync,
             )
         # Workers keep their own copy of the weights, replaced only when pushed before a batch:
         # an asynchronous worker never reads weights halfway through an optimizer step.
         common["weight_sync_schemes"] = {"policy": SharedMemWeightSyncScheme(atomic=True)}
-        if cfg.collector_mode == "sync":
+        if sync:
             return MultiSyncCollector(
                 factories,
                 self.collection_actor,
-                frames_per_batch=self.batch_frames,
+                frames_per_batch=frames,
                 update_at_each_batch=True,
                 cat_results="stack",
                 **common,
@@ -298,7 +304,7 @@ class Trainer:
         return MultiAsyncCollector(
             factories,
             self.collection_actor,
-            frames_per_batch=MAX_EPISODE_STEPS * cfg.num_envs,
+            frames_per_batch=frames,
             update_at_each_batch=True,
             **common,
         )
@@ -357,8 +363,7 @@ class Trainer:
         torch.set_num_threads(1)
         try:
             with self._naming_dead_workers():
-                in_process = cfg.collectors == 1 and not cfg.ray_address
-                if in_process or cfg.collector_mode == "sync" or not self._async_seeded:
+                if self.collects_in_process or cfg.collector_mode == "sync" or not self._async_seeded:
                     self.collector.set_seed(cfg.seed * 1_000_003 + p.batches * cfg.num_envs * cfg.collectors)
                     self._async_seeded = True
                 batch = next(iterator)
