@@ -6,9 +6,11 @@ For N worlds (default 16) on the fast preset, with contact-rich pushing actions:
   (..., vectorization_mode="vector_entry_point", num_threads=T)``);
 * ``sync`` and ``async``: Gymnasium's ``SyncVectorEnv`` and ``AsyncVectorEnv`` over N single envs
   (the async one in N worker processes);
-* the physics floor: every state the one-thread batched run stepped from, replayed with plain
-  ``mj_step`` for the same substeps with its controls held (no controller, Python or
-  observations), one thread: N × the bare physics.
+* the physics floor: the one-thread batched run replayed with plain ``mj_step`` (two substeps
+  per torque update, one world at a time, one thread), from each world's recorded start state with
+  the torques the controller applied at every update: the same physics as the run, without the
+  controller, Python or observations. The replay must reproduce the run's final states bit for
+  bit, or the benchmark stops (a floor of other physics would be no floor).
 
 Each case runs ``--repeats`` times, interleaved; medians are reported.
 
@@ -31,6 +33,8 @@ import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.io import write_json
 from occluded_grasp_agents.machine import describe_machine
 from occluded_grasp_env.scripted import move_towards
+from occluded_grasp_env import vector_physics
+from occluded_grasp_env.env import MAX_EPISODE_STEPS
 from occluded_grasp_env.vector import OccludedGraspVectorEnv
 
 ENV_ID = "OccludedGrasp-Ground-v1"
@@ -48,37 +52,99 @@ def push_actions(obs: dict[str, np.ndarray], step: int, num_envs: int) -> np.nda
     return actions
 
 
-def run(env: Any, steps: int, num_envs: int, record: list[Any] | None = None) -> float:
+def run(env: Any, steps: int, num_envs: int) -> float:
     """Env steps per second over ``steps`` vector steps (all worlds), timing ``step`` only."""
     obs, _ = env.reset(seed=0)
     elapsed = 0.0
     for step in range(steps):
         actions = push_actions(obs, step, num_envs)
-        if record is not None:
-            starts = [(e.model, e.data.qpos.copy(), e.data.qvel.copy(), e.data.act.copy()) for e in env.envs]
         start = time.perf_counter()
         obs, *_ = env.step(actions)
         elapsed += time.perf_counter() - start
-        if record is not None:  # each world's start state, with the controls its step ended on
-            record.extend(
-                (*s, e.n_substeps, e.data.ctrl.copy()) for s, e in zip(starts, env.envs, strict=True)
-            )
     env.close()
     return steps * num_envs / elapsed
 
 
-def floor(states: list[Any]) -> float:
-    """Env steps per second of the bare physics from the recorded states, one thread."""
+class _RecordingMujoco:
+    """Stands in for the ``mujoco`` module inside ``vector_physics`` while a run is recorded:
+    every ``mj_step2`` (the call that applies a torque update) logs that world's controls."""
+
+    def __init__(self, log: dict[int, list[np.ndarray]]) -> None:
+        self._log = log
+
+    def mj_step2(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self._log.setdefault(id(data), []).append(data.ctrl.copy())
+        mujoco.mj_step2(model, data)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(mujoco, name)
+
+
+_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+#: What the replay must reproduce: the dynamic state (the env moves the cosmetic target's mocap
+#: body between steps, so the full integration state differs there by design).
+_CHECK = mujoco.mjtState.mjSTATE_PHYSICS | mujoco.mjtState.mjSTATE_WARMSTART
+#: Per world and env step: its model, start state, the controls of every torque update, end state.
+World = tuple[mujoco.MjModel, np.ndarray, list[np.ndarray], np.ndarray]
+
+
+def record(num_envs: int, steps: int) -> list[World]:
+    """``run``'s one-thread batched run again, untimed, without autoreset (so that each
+    episode's last state stays readable) but with the same resets; per world and env step:
+    model, start state, the controls of every torque update, and the state it ended in."""
+    env = gymnasium.make_vec(
+        ENV_ID,
+        num_envs=num_envs,
+        vectorization_mode="vector_entry_point",
+        num_threads=1,
+        autoreset_mode="disabled",
+    )
+    worlds: list[World] = []
+    original = vector_physics.mujoco
+    try:
+        for step in range(steps):
+            if step % MAX_EPISODE_STEPS == 0:  # as run's autoreset: the seed once, then each world's stream
+                obs, _ = env.reset(seed=0 if step == 0 else None)
+            log: dict[int, list[np.ndarray]] = {}
+            starts = [_state(e.model, e.data) for e in env.unwrapped.envs]
+            vector_physics.mujoco = _RecordingMujoco(log)  # type: ignore[assignment]
+            obs, _, terminated, _, info = env.step(push_actions(obs, step, num_envs))
+            vector_physics.mujoco = original  # type: ignore[assignment]
+            if np.any(info.get("physics_error", False)) or np.any(terminated):
+                raise RuntimeError(f"a world blew up or terminated at step {step}")
+            for e, start in zip(env.unwrapped.envs, starts, strict=True):
+                worlds.append((e.model, start, log[id(e.data)], _state(e.model, e.data, _CHECK)))
+    finally:
+        vector_physics.mujoco = original  # type: ignore[assignment]
+    env.close()
+    return worlds
+
+
+def _state(model: mujoco.MjModel, data: mujoco.MjData, spec: int = _STATE) -> np.ndarray:
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    return state
+
+
+def floor(worlds: list[World], substeps: int, ticks_per_step: int) -> float:
+    """Env steps per second of the bare physics of the recorded run, one thread."""
     elapsed = 0.0
-    datas: dict[int, mujoco.MjData] = {}
-    for model, qpos, qvel, act, substeps, ctrl in states:
-        data = datas.setdefault(id(model), mujoco.MjData(model))
-        data.qpos[:], data.qvel[:], data.act[:], data.ctrl[:] = qpos, qvel, act, ctrl
-        mujoco.mj_forward(model, data)
-        start = time.perf_counter()
-        mujoco.mj_step(model, data, nstep=substeps)
-        elapsed += time.perf_counter() - start
-    return len(states) / elapsed
+    updates = 0
+    for model, start, controls, final in worlds:
+        data = mujoco.MjData(model)
+        mujoco.mj_setState(model, data, start, _STATE)
+        for ctrl in controls:
+            data.ctrl[:] = ctrl
+            begin = time.perf_counter()
+            mujoco.mj_step(model, data, substeps)
+            elapsed += time.perf_counter() - begin
+        updates += len(controls)
+        replayed = _state(model, data, _CHECK)
+        if not np.array_equal(replayed, final):
+            raise RuntimeError(
+                "the replay did not reproduce the recorded run: the floor would be other physics"
+            )
+    return updates / ticks_per_step / elapsed
 
 
 def batched(num_envs: int, threads: int) -> OccludedGraspVectorEnv:
@@ -109,9 +175,10 @@ def main() -> None:
     n, steps = args.num_envs, args.steps
     samples: dict[str, list[float]] = {k: [] for k in ("batched_1", "batched_2", "sync", "async", "floor")}
     for _ in range(args.repeats):
-        states: list[Any] = []
-        samples["batched_1"].append(run(batched(n, 1), steps, n, record=states))
-        samples["floor"].append(floor(states))
+        worlds = record(n, steps)
+        probe = batched(1, 1).envs[0]
+        samples["floor"].append(floor(worlds, probe.control_substeps, probe.ticks_per_step))
+        samples["batched_1"].append(run(batched(n, 1), steps, n))
         samples["batched_2"].append(run(batched(n, 2), steps, n))
         samples["sync"].append(run(gymnasium_vector(n, "sync"), steps, n))
         samples["async"].append(run(gymnasium_vector(n, "async"), steps, n))

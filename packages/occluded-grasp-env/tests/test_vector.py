@@ -24,8 +24,11 @@ def make_vec(env_id: str, num_envs: int, **kwargs: Any) -> OccludedGraspVectorEn
 
 def pushing_actions(obs: dict[str, np.ndarray], infos: dict[str, Any], step: int) -> np.ndarray:
     """Down behind each world's box, then through it: contact, where chaos shows any difference."""
+    worlds = len(obs["observation"])
+    if obs["observation"].shape[1] == 9:  # the planar xz controller: forward, down, some pitch
+        return np.array([[0.6, -0.5 * np.cos(0.3 * step), 0.3 * np.sin(step + i)] for i in range(worlds)])
     actions = []
-    for i in range(len(obs["observation"])):
+    for i in range(worlds):
         box = infos["object_pose"][i][:3]
         offset = (
             (-0.1, 0.0, 0.08) if step % 40 < 10 else (-0.1, 0.0, 0.0) if step % 40 < 16 else (0.08, 0.0, 0.0)
@@ -58,8 +61,12 @@ def assert_same_step(single: tuple[Any, ...], batched: tuple[Any, ...], i: int, 
         ("OccludedGrasp-Mixed-v1", {}),
         ("OccludedGrasp-Ground-v1", {"object_size": [(0.13, 0.17), (0.18, 0.24), (0.04, 0.07)]}),
         ("OccludedGrasp-Ground-v0", {}),
+        (
+            "OccludedGrasp-Side-v1",
+            {"randomization": {"object_pos_noise": 0.005, "object_ori_noise": 0.05}, "controller": "xz"},
+        ),
     ],
-    ids=["none", "mixed-types", "mixed-sizes", "v0-kinematics"],
+    ids=["none", "mixed-types", "mixed-sizes", "v0-kinematics", "noisy-planar"],
 )
 def test_each_world_is_a_single_env_with_its_seed_across_an_autoreset(
     env_id: str, kwargs: dict[str, Any]
@@ -72,7 +79,7 @@ def test_each_world_is_a_single_env_with_its_seed_across_an_autoreset(
     for i, (s_obs, _) in enumerate(single_resets):
         np.testing.assert_array_equal(obs["observation"][i], s_obs["observation"])
     sizes = {tuple(env._object_size) for env in vec.envs}
-    assert len(sizes) >= (2 if kwargs or "Mixed" in env_id else 1)  # one batch, several box models
+    assert len(sizes) >= (2 if "object_size" in kwargs or "Mixed" in env_id else 1)  # several box models
     for step in range(44):  # past the 40-step truncation: the worlds reset themselves
         actions = pushing_actions(obs, infos, step)
         batched = vec.step(actions)

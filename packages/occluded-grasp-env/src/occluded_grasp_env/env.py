@@ -28,15 +28,14 @@ from occluded_grasp_env.controllers import (
 from occluded_grasp_env.goals import OCCLUSION_TYPES, OcclusionType, grasp_pose
 from occluded_grasp_env.grasp import LiftOutcome
 from occluded_grasp_env.grasp import grasp_and_lift as run_grasp_and_lift
+from occluded_grasp_env.observation import evaluate, observe, row
 from occluded_grasp_env.physics import PhysicsName, preset
 from occluded_grasp_env.randomization import Randomization, task_randomizations
 from occluded_grasp_env.reward import WALL_PENALTY_BY_TYPE, RewardWeights, geometry_from_info, reward_terms
 from occluded_grasp_env.rotations import (
     FloatArray,
     axis_angle_quat,
-    planar_pitch,
     quat_mul,
-    relative_pose,
 )
 from occluded_grasp_env.scene import (
     BIN_INNER_HALF_X,
@@ -77,9 +76,6 @@ _WARNINGS: Final = tuple(
 )
 #: What a snapshot keeps of MuJoCo's state: enough to continue the physics exactly.
 _SNAPSHOT_STATE: Final = int(mujoco.mjtState.mjSTATE_INTEGRATION)
-# Offsets that put each planar angle of the xz observation away from atan2's ±π cut.
-_Q_MINUS_PI: Final = axis_angle_quat((0.0, 1.0, 0.0), -math.pi)
-_Q_MINUS_HALF_PI: Final = axis_angle_quat((0.0, 1.0, 0.0), -math.pi / 2)
 
 
 class OccludedGraspEnv(GoalEnv):
@@ -448,14 +444,20 @@ class OccludedGraspEnv(GoalEnv):
         act = self._validate_action(action)
         self.controller.set_action(act, self._episode["max_translation"], self._episode["max_rotation"])
 
-    def _finish_step(self, error: bool) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
-        """Observation, reward and info after the physics of one step (shared with the vector env)."""
+    def _finish_step(
+        self, error: bool, computed: tuple[dict[str, FloatArray], float, dict[str, Any]] | None = None
+    ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
+        """Observation, reward and info after the physics of one step (shared with the vector env,
+        which passes this world's observation, reward and info as ``computed``, batched)."""
         assert self._last is not None, "_begin_step() checks that the env was reset"
         self._steps += 1
         if error:
             return self._failed_step(*self._last)
-        obs = self._observe()
-        reward, info = self._evaluate(obs)
+        if computed is None:
+            obs = self._observe()
+            reward, info = self._evaluate(obs)
+        else:
+            obs, reward, info = computed
         if self.lift_at_end and self._steps == self.horizon:
             self._lift = self._grasp_and_lift()
             if self._lift.physics_error:
@@ -550,32 +552,15 @@ class OccludedGraspEnv(GoalEnv):
         return np.concatenate((data.xpos[ids.object_body], data.xquat[ids.object_body]))
 
     def _observe(self) -> dict[str, FloatArray]:
+        return observe(*self._poses(), self._goal, planar=self.controller.mapping != "osc6d")
+
+    def _poses(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """What the observation is made of: hand position and quaternion, the box's pose, and
+        the box's position and quaternion as perception reports them."""
         data, ids = self.data, self.ids
-        hand_pos, hand_quat = data.xpos[ids.hand_body].copy(), _unit(data.xquat[ids.hand_body])
         obj = self._object_pose()
-        rel_pos, rel_quat = relative_pose(obj[:3], obj[3:], hand_pos, hand_quat)
-        achieved = np.concatenate((rel_pos, _unit(rel_quat)))
         seen_pos, seen_quat = self._noisy_object(obj)
-        seen_quat = _unit(seen_quat)
-        seen_rel_pos, seen_rel_quat = relative_pose(seen_pos, seen_quat, hand_pos, hand_quat)
-        seen_rel_quat = _unit(seen_rel_quat)
-        if self.controller.mapping == "osc6d":
-            vector = np.concatenate((hand_pos, hand_quat, seen_pos, seen_quat, seen_rel_pos, seen_rel_quat))
-        else:
-            vector = np.array(
-                [
-                    hand_pos[0],
-                    hand_pos[2],
-                    planar_pitch(quat_mul(hand_quat, _Q_MINUS_PI)),
-                    seen_pos[0],
-                    seen_pos[2],
-                    planar_pitch(quat_mul(seen_quat, _Q_MINUS_HALF_PI)),
-                    seen_rel_pos[0],
-                    seen_rel_pos[2],
-                    planar_pitch(quat_mul(seen_rel_quat, _Q_MINUS_HALF_PI)),
-                ]
-            )
-        return {"observation": vector, "achieved_goal": achieved, "desired_goal": self._goal.copy()}
+        return data.xpos[ids.hand_body].copy(), data.xquat[ids.hand_body].copy(), obj, seen_pos, seen_quat
 
     def _noisy_object(self, obj: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The box pose as a noisy perception system would report it (real noise, quirk Q8)."""
@@ -606,28 +591,27 @@ class OccludedGraspEnv(GoalEnv):
     def _evaluate(self, obs: Mapping[str, FloatArray]) -> tuple[float, dict[str, Any]]:
         """This state's reward and info (``compute_reward`` recomputes the reward from the info)."""
         floor_z, wall_x = self._geometry()
-        wall_counts = self._wall_counts()
-        obj = self._object_pose()
-        terms = reward_terms(
-            obs["achieved_goal"], obs["desired_goal"], obj, floor_z, wall_x, wall_counts, self.weights
+        reward, terms = evaluate(
+            obs["achieved_goal"],
+            obs["desired_goal"],
+            self._object_pose(),
+            np.float64(floor_z),
+            np.float64(wall_x),
+            np.bool_(self._wall_counts()),
+            self.weights,
         )
+        return float(reward), {**row(terms, ()), **self._episode_info()}
+
+    def _episode_info(self) -> dict[str, Any]:
+        """The info entries that stay the same through the episode (until a step fails)."""
         info: dict[str, Any] = {
-            "is_success": np.bool_(terms["is_success"]),
-            "pos_diff_cm": np.float64(100.0 * terms["pos_diff_m"]),
-            "rot_diff_deg": np.float64(math.degrees(float(terms["rot_diff_rad"]))),
-            "occlusion_penalty": np.float64(terms["occlusion_penalty"]),
-            "pose_reward": np.float64(terms["pose_reward"]),
-            "object_pose": obj,
-            "floor_z": np.float64(floor_z),
-            "wall_x": np.float64(wall_x),
-            "wall_penalty": np.bool_(wall_counts),
             "object_size": self._object_size.copy(),
             "occlusion_type": np.int64(OCCLUSION_TYPES.index(self._current_type)),
             "physics_error": np.bool_(False),
         }
         if self.lift_at_end:
             info["lift_success"] = np.bool_(False)
-        return float(terms["reward"]), info
+        return info
 
     def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> Any:
         """Reward of (relabelled) transitions, batched over any leading dimensions.
@@ -705,12 +689,6 @@ def _observation_space(controller: str) -> spaces.Dict:
     return spaces.Dict(
         {"observation": box(obs_low), "achieved_goal": box(pose_low), "desired_goal": box(pose_low)}
     )
-
-
-def _unit(quat: FloatArray) -> FloatArray:
-    """Renormalised quaternion, its parts clipped to ±1 (products can round to 1 + 1e-16)."""
-    unit: FloatArray = np.clip(quat / np.linalg.norm(quat), -1.0, 1.0)
-    return unit
 
 
 def _rotate(quat: FloatArray, vec: FloatArray) -> FloatArray:

@@ -32,6 +32,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from occluded_grasp_env.env import MAX_EPISODE_STEPS
+from occluded_grasp_env.observation import evaluate, observe, row
 from occluded_grasp_env.registration import make_env
 from occluded_grasp_env.rotations import FloatArray
 from occluded_grasp_env.vector_physics import WorldStepper
@@ -92,6 +93,10 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
         self._started = np.zeros(num_envs, dtype=bool)
         self._ended = np.zeros(num_envs, dtype=bool)
         self._obs: list[ObsDict] = [{} for _ in range(num_envs)]
+        # Every world is made from the same keywords, so they share these (the batched
+        # observation and reward depend on it).
+        self._planar = self.envs[0].controller.mapping != "osc6d"
+        self._weights = self.envs[0].weights
 
     @property
     def num_threads(self) -> int:
@@ -148,8 +153,9 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
         truncations = np.zeros(self.num_envs, dtype=bool)
         infos: dict[str, Any] = {}
         finished: dict[int, tuple[ObsDict, dict[str, Any]]] = {}
+        computed = self._observe_and_evaluate(errors)
         for i, env in enumerate(self.envs):
-            obs, reward, terminated, truncated, info = env._finish_step(errors[i])
+            obs, reward, terminated, truncated, info = env._finish_step(errors[i], computed[i])
             self._elapsed[i] += 1
             truncated = truncated or bool(self._elapsed[i] >= self.max_episode_steps)
             rewards[i], terminations[i], truncations[i] = reward, terminated, truncated
@@ -164,6 +170,34 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
         if finished:
             infos = self._final(infos, finished)
         return self._stack_obs(), rewards, terminations, truncations, infos
+
+    def _observe_and_evaluate(
+        self, errors: Sequence[bool]
+    ) -> list[tuple[ObsDict, float, dict[str, Any]] | None]:
+        """Each world's observation, reward and info, batched over the worlds whose physics held
+        (``None`` for the others, which report their last good step as a single env does)."""
+        alive = [i for i, error in enumerate(errors) if not error]
+        computed: list[tuple[ObsDict, float, dict[str, Any]] | None] = [None] * self.num_envs
+        if not alive:
+            return computed
+        worlds = [self.envs[i] for i in alive]
+        poses = [np.stack(part) for part in zip(*(env._poses() for env in worlds), strict=True)]
+        goals = np.stack([env._goal for env in worlds])
+        obs = observe(*poses, goals, planar=self._planar)
+        geometry = [env._geometry() for env in worlds]
+        reward, terms = evaluate(
+            obs["achieved_goal"],
+            obs["desired_goal"],
+            poses[2],
+            np.array([floor for floor, _ in geometry]),
+            np.array([wall for _, wall in geometry]),
+            np.array([env._wall_counts() for env in worlds]),
+            self._weights,
+        )
+        for k, (i, env) in enumerate(zip(alive, worlds, strict=True)):
+            world_obs = {key: value[k] for key, value in obs.items()}
+            computed[i] = (world_obs, float(reward[k]), {**row(terms, k), **env._episode_info()})
+        return computed
 
     def _check_actions(self, actions: Any) -> FloatArray:
         try:

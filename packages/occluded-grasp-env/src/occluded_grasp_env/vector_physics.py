@@ -69,13 +69,12 @@ class WorldStepper:
         return [range(start, min(start + size, count)) for start in range(0, count, size)]
 
     def _run(self, work: list[range], job: Callable[[range], None]) -> None:
-        """``job`` on every chunk of worlds: on this thread alone, or on the pool's threads."""
-        if len(work) == 1:
-            job(work[0])
-            return
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(max_workers=self.num_threads, thread_name_prefix="mujoco")
-        for future in [self._pool.submit(job, chunk) for chunk in work]:
+        """``job`` on every chunk of worlds: the first on this thread, the others on the pool's."""
+        if len(work) > 1 and self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=self.num_threads - 1, thread_name_prefix="mujoco")
+        futures = [self._pool.submit(job, chunk) for chunk in work[1:]] if self._pool else []
+        job(work[0])
+        for future in futures:
             future.result()
 
     def _ticks_batched(self, envs: Sequence[OccludedGraspEnv]) -> None:
@@ -101,67 +100,77 @@ class WorldStepper:
         high = np.stack([i.arm_ctrl_high for i in ids])
         jac = np.zeros((n, 6, nv))
         torques = np.zeros((n, 7))
-        work = self._chunks(n)
-        # Views into each world's MjData, made once per step: gathering them is one np.stack each.
-        views = _StateViews(datas, site, arm)
         # A slice gives a view to write through (a fancy index would write into a copy).
         ctrl_views = [
             d.ctrl[_contiguous([int(a) for a in c])] for d, c in zip(datas, ctrl_index, strict=True)
         ]
         # Per world, everything a tick passes to MuJoCo, bound once: the loop then only calls.
-        jac_rows = [(jac[w, :3], jac[w, 3:]) for w in range(n)]
-        torque_rows = [torques[w] for w in range(n)]
-
+        calls = [
+            (models[w], datas[w], ctrl_views[w], torques[w], jac[w, :3], jac[w, 3:], site[w])
+            for w in range(n)
+        ]
         step1, step2, step, jac_site = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step, mujoco.mj_jacSite
 
-        def kinematics(chunk: range) -> None:
-            for w in chunk:
+        def simulate(chunk: range) -> None:
+            """The whole env step of a contiguous block of worlds. One pool task per block and
+            step: a thread's numpy work (which holds the GIL) overlaps the other threads' MuJoCo
+            calls (which release it), and the threads meet once per env step, not per update."""
+            rows = slice(chunk.start, chunk.stop)
+            state = _StateGather(datas[rows], site[rows], arm, nv)
+            law = (jac[rows], goal_pos[rows], goal_rot[rows], kp[rows], kd[rows], low[rows], high[rows])
+            block_torques = torques[rows]
+            block = calls[rows]
+            # As OccludedGraspEnv._simulate: with "current" kinematics each update reads
+            # mj_step1's results for the state it acts on, and the step ends with one more
+            # mj_step1 (what the observation reads); the last Jacobian is not used.
+            for model, data, _, _, jac_pos, jac_rot, world_site in block:
                 if current:
-                    step1(models[w], datas[w])
-                jac_site(models[w], datas[w], *jac_rows[w], site[w])
-
-        def advance(chunk: range) -> None:
-            for w in chunk:
-                model, data = models[w], datas[w]
-                ctrl_views[w][:] = torque_rows[w]
-                if current:
-                    step2(model, data)
-                    if extra:
-                        step(model, data, extra)
                     step1(model, data)
+                jac_site(model, data, jac_pos, jac_rot, world_site)
+            for _ in range(ticks):
+                block_torques[:] = _impedance_torques(state.gather(), arm, *law)
+                if current:
+                    for model, data, ctrl, tau, jac_pos, jac_rot, world_site in block:
+                        ctrl[:] = tau
+                        step2(model, data)
+                        if extra:
+                            step(model, data, extra)
+                        step1(model, data)
+                        jac_site(model, data, jac_pos, jac_rot, world_site)
                 else:
-                    step(model, data, extra + 1)
-                jac_site(model, data, *jac_rows[w], site[w])
+                    for model, data, ctrl, tau, jac_pos, jac_rot, world_site in block:
+                        ctrl[:] = tau
+                        step(model, data, extra + 1)
+                        jac_site(model, data, jac_pos, jac_rot, world_site)
 
-        # As OccludedGraspEnv._simulate: with "current" kinematics each update reads mj_step1's
-        # results for the state it acts on, and the step ends with one more mj_step1 (what the
-        # observation reads); the last Jacobian is not used.
-        self._run(work, kinematics)
-        for _ in range(ticks):
-            torques[:] = _impedance_torques(views.gather(), arm, jac, goal_pos, goal_rot, kp, kd, low, high)
-            self._run(work, advance)
+        self._run(self._chunks(n), simulate)
 
 
-class _StateViews:
-    """What the torque law reads of every world, gathered into preallocated arrays."""
+class _StateGather:
+    """What the torque law reads of every world, copied into one preallocated array per update.
 
-    def __init__(self, datas: Sequence[mujoco.MjData], site: Sequence[int], arm: slice) -> None:
-        n = len(datas)
-        self._pos = [d.site_xpos[s] for d, s in zip(datas, site, strict=True)]
-        self._rot = [d.site_xmat[s] for d, s in zip(datas, site, strict=True)]
-        self._qvel = [d.qvel for d in datas]
-        self._bias = [d.qfrc_bias[arm] for d in datas]
-        self.pos = np.empty((n, 3))
-        self.rot = np.empty((n, 9))
-        self.qvel = np.empty((n, datas[0].qvel.shape[0]))
-        self.bias = np.empty((n, arm.stop - arm.start))
+    One ``np.concatenate`` of all the worlds' views costs a third of four ``np.stack`` calls;
+    the law then reads column blocks of it (views)."""
+
+    def __init__(self, datas: Sequence[mujoco.MjData], site: Sequence[int], arm: slice, nv: int) -> None:
+        self._views = [
+            view
+            for d, s in zip(datas, site, strict=True)
+            for view in (d.site_xpos[s], d.site_xmat[s], d.qvel, d.qfrc_bias[arm])
+        ]
+        n_arm = arm.stop - arm.start
+        self._flat = np.empty(len(datas) * (12 + nv + n_arm))
+        table = self._flat.reshape(len(datas), -1)
+        self._state = (
+            table[:, :3],
+            table[:, 3:12].reshape(-1, 3, 3),
+            table[:, 12 : 12 + nv],
+            table[:, 12 + nv :],
+        )
 
     def gather(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        np.stack(self._pos, out=self.pos)
-        np.stack(self._rot, out=self.rot)
-        np.stack(self._qvel, out=self.qvel)
-        np.stack(self._bias, out=self.bias)
-        return self.pos, self.rot.reshape(-1, 3, 3), self.qvel, self.bias
+        np.concatenate(self._views, out=self._flat)
+        return self._state
 
 
 def _impedance_torques(
