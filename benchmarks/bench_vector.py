@@ -32,9 +32,9 @@ import numpy as np
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.io import write_json
 from occluded_grasp_agents.machine import describe_machine
-from occluded_grasp_env.scripted import move_towards
 from occluded_grasp_env import vector_physics
 from occluded_grasp_env.env import MAX_EPISODE_STEPS
+from occluded_grasp_env.scripted import move_towards
 from occluded_grasp_env.vector import OccludedGraspVectorEnv
 
 ENV_ID = "OccludedGrasp-Ground-v1"
