@@ -44,12 +44,14 @@ def assert_same_step(single: tuple[Any, ...], batched: tuple[Any, ...], i: int, 
     b_obs, b_reward, b_term, b_trunc, b_info = batched
     obs = b_info["final_obs"][i] if ended else {k: v[i] for k, v in b_obs.items()}
     info = b_info["final_info"][i] if ended else {k: b_info[k][i] for k in s_info if k in b_info}
+    # Exact equality, not a tolerance: the batched torque law, observation and reward do the
+    # single env's floating-point operations, and contact amplifies any last-bit difference.
     for key in s_obs:
-        np.testing.assert_allclose(obs[key], s_obs[key], rtol=0, atol=1e-9, err_msg=f"world {i} {key}")
-    assert b_reward[i] == pytest.approx(s_reward, abs=1e-9)
+        np.testing.assert_array_equal(obs[key], s_obs[key], err_msg=f"world {i} {key}")
+    assert b_reward[i] == s_reward
     assert (bool(b_term[i]), bool(b_trunc[i])) == (s_term, s_trunc)
     for key in FLOAT_INFO:
-        np.testing.assert_allclose(info[key], s_info[key], rtol=0, atol=1e-9, err_msg=f"world {i} {key}")
+        np.testing.assert_array_equal(info[key], s_info[key], err_msg=f"world {i} {key}")
     for key in FLAG_INFO:
         assert bool(info.get(key, False)) == bool(s_info.get(key, False)), f"world {i} {key}"
 

@@ -173,6 +173,10 @@ class _StateGather:
         return self._state
 
 
+_VEE_PLUS = np.array([7, 2, 3])
+_VEE_MINUS = np.array([5, 6, 1])
+
+
 def _impedance_torques(
     state: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     arm: slice,
@@ -188,10 +192,10 @@ def _impedance_torques(
     pos, rot, qvel, bias = state
     error = np.empty((len(pos), 6))
     error[:, :3] = goal_pos - pos
-    a = np.matmul(goal_rot, rot.transpose(0, 2, 1))
-    error[:, 3] = 0.5 * (a[:, 2, 1] - a[:, 1, 2])
-    error[:, 4] = 0.5 * (a[:, 0, 2] - a[:, 2, 0])
-    error[:, 5] = 0.5 * (a[:, 1, 0] - a[:, 0, 1])
+    # orientation_error's vee of A − Aᵀ (A = G Rᵀ): A[2,1] − A[1,2], A[0,2] − A[2,0], A[1,0] − A[0,1].
+    a = np.matmul(goal_rot, rot.transpose(0, 2, 1)).reshape(-1, 9)
+    np.subtract(a[:, _VEE_PLUS], a[:, _VEE_MINUS], out=error[:, 3:])
+    error[:, 3:] *= 0.5
     wrench = kp * error - kd * np.matmul(jac, qvel[:, :, None])[:, :, 0]
     tau = np.matmul(jac[:, :, arm].transpose(0, 2, 1), wrench[:, :, None])[:, :, 0]
     tau += bias
