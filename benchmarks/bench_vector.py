@@ -24,6 +24,7 @@ import os
 import time
 from pathlib import Path
 from typing import Any
+from unittest import mock
 
 import gymnasium
 import mujoco
@@ -99,23 +100,20 @@ def record(num_envs: int, steps: int) -> list[World]:
         num_threads=1,
         autoreset_mode="disabled",
     )
+    vec = env.unwrapped
+    assert isinstance(vec, OccludedGraspVectorEnv)
     worlds: list[World] = []
-    original = vector_physics.mujoco
-    try:
-        for step in range(steps):
-            if step % MAX_EPISODE_STEPS == 0:  # as run's autoreset: the seed once, then each world's stream
-                obs, _ = env.reset(seed=0 if step == 0 else None)
-            log: dict[int, list[np.ndarray]] = {}
-            starts = [_state(e.model, e.data) for e in env.unwrapped.envs]
-            vector_physics.mujoco = _RecordingMujoco(log)  # type: ignore[assignment]
+    for step in range(steps):
+        if step % MAX_EPISODE_STEPS == 0:  # as run's autoreset: the seed once, then each world's stream
+            obs, _ = env.reset(seed=0 if step == 0 else None)
+        log: dict[int, list[np.ndarray]] = {}
+        starts = [_state(e.model, e.data) for e in vec.envs]
+        with mock.patch.object(vector_physics, "mujoco", _RecordingMujoco(log)):
             obs, _, terminated, _, info = env.step(push_actions(obs, step, num_envs))
-            vector_physics.mujoco = original  # type: ignore[assignment]
-            if np.any(info.get("physics_error", False)) or np.any(terminated):
-                raise RuntimeError(f"a world blew up or terminated at step {step}")
-            for e, start in zip(env.unwrapped.envs, starts, strict=True):
-                worlds.append((e.model, start, log[id(e.data)], _state(e.model, e.data, _CHECK)))
-    finally:
-        vector_physics.mujoco = original  # type: ignore[assignment]
+        if np.any(info.get("physics_error", False)) or np.any(terminated):
+            raise RuntimeError(f"a world blew up or terminated at step {step}")
+        for e, start in zip(vec.envs, starts, strict=True):
+            worlds.append((e.model, start, log[id(e.data)], _state(e.model, e.data, _CHECK)))
     env.close()
     return worlds
 

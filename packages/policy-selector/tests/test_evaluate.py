@@ -23,6 +23,7 @@ from policy_selector.evaluate import (
     shared_env_kwargs,
     summarize_scenario,
 )
+from policy_selector.loading import from_pretrained
 
 SHORT = {"horizon": 2}
 
@@ -93,6 +94,21 @@ def test_episodes_are_deterministic_and_seeded() -> None:
     assert first == again
 
 
+@pytest.mark.parametrize("selector", ["size", "qvalue"])
+def test_the_vector_env_plays_the_same_episodes(selector: str) -> None:
+    """The shipped pair (real networks, the calibrated Q-value rule): five mixed episodes in
+    rounds of three, one world idle in the last round, equal to one-by-one play to the bit."""
+    policy = from_pretrained(selector)
+    one = run_scenario(policy, "mixed", 5, lift=True)
+    batched = run_scenario(policy, "mixed", 5, lift=True, num_envs=3)
+    assert batched == one
+    assert len({r.occlusion for r in one}) >= 2
+    with pytest.raises(ValueError, match="num_envs=0 must be an int >= 1"):
+        run_scenario(policy, "mixed", 5, num_envs=0)
+    with pytest.raises(ValueError, match="video needs num_envs=1"):
+        run_scenario(policy, "mixed", 5, num_envs=2, video=Path("x.mp4"))
+
+
 def test_mismatched_env_arguments_are_refused() -> None:
     policy = SelectorPolicy(
         {"ground": StillPolicy(0.0, {"controller": "xz"}), "side": StillPolicy(0.0, {})}, SizeSelector()
@@ -156,6 +172,8 @@ def test_command_line_writes_table_json_and_video(tmp_path: Path, capsys: pytest
         (["evaluate", "--episodes", "0"], "--episodes 0: must be >= 1"),
         (["evaluate", "--scenario", "table"], "invalid choice: 'table'"),
         (["evaluate", "--ground", "/no/such/run"], "neither a checkpoint folder nor a pretrained"),
+        (["evaluate", "--num-envs", "0"], "--num-envs 0: must be >= 1"),
+        (["evaluate", "--num-envs", "2", "--video", "v"], "--num-envs > 1 cannot record --video"),
     ],
 )
 def test_command_line_errors(argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:

@@ -12,7 +12,7 @@ import gymnasium
 import numpy as np
 
 from occluded_grasp_agents.media import VIDEO_SUFFIXES, write_video
-from occluded_grasp_agents.rollout import ActFn, EpisodeEnd, run_episode
+from occluded_grasp_agents.rollout import ActFn, EpisodeEnd, WorldAgent, run_episode, run_vector_episodes
 
 #: Evaluation episodes use seeds from here on, apart from any training seed.
 EVAL_SEED_BASE = 1_000_000
@@ -182,11 +182,8 @@ def _run_batched(
     ranges: Mapping[str, tuple[float, float]] | None,
     num_envs: int,
 ) -> list[EpisodeResult]:
-    """``run_episodes`` on the vector env: rounds of ``num_envs`` episodes, stepped together.
-
-    A world whose episode ends early (a physics blow-up) is reset to a spare seed and stepped
-    on unread until its round ends; the last round's spare worlds run spare seeds too.
-    """
+    """``run_episodes`` on the vector env: rounds of ``num_envs`` episodes, stepped together
+    (``rollout.run_vector_episodes``)."""
     worlds = min(num_envs, episodes)
     # Any: Gymnasium's VectorEnv.reset is typed for one int seed; ours (as Gymnasium's own vector
     # envs at run time) takes one per world.
@@ -195,36 +192,10 @@ def _run_batched(
     )
     if ranges:
         env.unwrapped.set_randomization_ranges(dict(ranges))
-    spare = seed_base + episodes  # seeds no reported episode uses
-    results: list[EpisodeResult] = []
+    seeds = [seed_base + i for i in range(episodes)]
+    agents = [WorldAgent(act)] * worlds
     try:
-        for first in range(0, episodes, worlds):
-            seeds = [first + w if first + w < episodes else None for w in range(worlds)]
-            obs, _ = env.reset(
-                seed=[seed_base + s if s is not None else spare + w for w, s in enumerate(seeds)]
-            )
-            ends: dict[int, EpisodeEnd] = {}
-            steps = np.zeros(worlds, dtype=np.int64)
-            while len(ends) < worlds:
-                # One call per world: a batched forward pass rounds differently from a single one
-                # (other matrix kernels), and the episodes would drift from the single env's.
-                actions = np.stack([act({k: v[w] for k, v in obs.items()}) for w in range(worlds)])
-                obs, rewards, terminated, truncated, infos = env.step(actions)
-                steps += 1
-                done = np.flatnonzero(terminated | truncated)
-                for w in (int(w) for w in done if int(w) not in ends):
-                    ends[w] = EpisodeEnd(
-                        seed=seed_base + first + w,
-                        steps=int(steps[w]),
-                        final_reward=float(rewards[w]),
-                        reset_info={},
-                        final_info={k: v[w] for k, v in infos.items() if not k.startswith("_")},
-                    )
-                if done.size and len(ends) < worlds:  # the worlds that ended early idle on spare seeds
-                    mask = np.zeros(worlds, dtype=bool)
-                    mask[done] = True
-                    obs, _ = env.reset(seed=[spare + w for w in range(worlds)], options={"reset_mask": mask})
-            results.extend(episode_result(ends[w], lift=lift) for w in range(worlds) if seeds[w] is not None)
+        ends = run_vector_episodes(env, agents, seeds, spare_seed=seed_base + episodes)
     finally:
         env.close()
-    return results
+    return [episode_result(end, lift=lift) for end in ends]

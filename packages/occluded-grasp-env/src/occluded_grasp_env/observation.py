@@ -14,6 +14,7 @@ import math
 from typing import Any, Final
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from occluded_grasp_env.reward import RewardWeights, reward_terms
 from occluded_grasp_env.rotations import FloatArray, axis_angle_quat, planar_pitch, quat_mul, relative_pose
@@ -72,9 +73,9 @@ def evaluate(
     achieved_goal: FloatArray,
     desired_goal: FloatArray,
     object_pose: FloatArray,
-    floor_z: FloatArray,
-    wall_x: FloatArray,
-    wall_penalty: FloatArray,
+    floor_z: ArrayLike,
+    wall_x: ArrayLike,
+    wall_penalty: ArrayLike,
     weights: RewardWeights,
 ) -> tuple[FloatArray, dict[str, Any]]:
     """Reward and the reward's part of the info, as arrays of the batch shape (``object_pose``

@@ -181,14 +181,16 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
         if not alive:
             return computed
         worlds = [self.envs[i] for i in alive]
-        poses = [np.stack(part) for part in zip(*(env._poses() for env in worlds), strict=True)]
+        hand_pos, hand_quat, object_pose, seen_pos, seen_quat = (
+            np.stack(part) for part in zip(*(env._poses() for env in worlds), strict=True)
+        )
         goals = np.stack([env._goal for env in worlds])
-        obs = observe(*poses, goals, planar=self._planar)
+        obs = observe(hand_pos, hand_quat, object_pose, seen_pos, seen_quat, goals, planar=self._planar)
         geometry = [env._geometry() for env in worlds]
         reward, terms = evaluate(
             obs["achieved_goal"],
             obs["desired_goal"],
-            poses[2],
+            object_pose,
             np.array([floor for floor, _ in geometry]),
             np.array([wall for _, wall in geometry]),
             np.array([env._wall_counts() for env in worlds]),

@@ -78,6 +78,12 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.Argument
         help='JSON object merged over the policies\' env arguments, e.g. \'{"physics": "reference"}\'',
     )
     evaluate.add_argument("--video", type=Path, metavar="DIR", help="write DIR/<scenario>.mp4")
+    evaluate.add_argument(
+        "--num-envs",
+        type=int,
+        default=1,
+        help="episodes at a time in the batched vector env (the same episodes; not with --video)",
+    )
     evaluate.add_argument("--json", type=Path, metavar="FILE", help="write summaries and every episode here")
     evaluate.add_argument("--calibration", default="auto", metavar="DIR|auto|none", help=CALIBRATION_HELP)
 
@@ -144,6 +150,10 @@ def _demo(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 def _evaluate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     if not isinstance(args.env_kwargs, dict):
         parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    if args.num_envs < 1:
+        parser.error(f"--num-envs {args.num_envs}: must be >= 1")
+    if args.num_envs > 1 and args.video is not None:
+        parser.error("--num-envs > 1 cannot record --video (the vector env does not render)")
     sources = {"ground": args.ground, "side": args.side}
     calibration = resolve_calibration(args.calibration, sources)
     print(f"critics: {describe_calibration(calibration)}")
@@ -152,7 +162,13 @@ def _evaluate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     for scenario in args.scenario:
         video = args.video / f"{scenario}.mp4" if args.video is not None else None
         results = run_scenario(
-            policy, scenario, args.episodes, lift=args.lift, video=video, env_kwargs=args.env_kwargs
+            policy,
+            scenario,
+            args.episodes,
+            lift=args.lift,
+            video=video,
+            env_kwargs=args.env_kwargs,
+            num_envs=args.num_envs,
         )
         summaries.append(summarize_scenario(scenario, results))
         episodes[scenario] = [asdict(r) for r in results]

@@ -7,6 +7,7 @@ reward and whether the physics blew up.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -18,7 +19,7 @@ import numpy as np
 
 from occluded_grasp_agents.evaluate import EVAL_SEED_BASE, Rate
 from occluded_grasp_agents.media import write_video
-from occluded_grasp_agents.rollout import run_episode
+from occluded_grasp_agents.rollout import EpisodeEnd, WorldAgent, run_episode, run_vector_episodes
 from occluded_grasp_env import OCCLUSION_TYPES
 from policy_selector.scenarios import SCENARIOS, expected_policy, scenario_env_id, shared_version
 from policy_selector.selector_policy import SelectorPolicy
@@ -92,18 +93,27 @@ def run_scenario(
     frames: list[np.ndarray] | None = None,
     seed_base: int = EVAL_SEED_BASE,
     env_kwargs: Mapping[str, Any] | None = None,
+    num_envs: int = 1,
 ) -> list[SelectorEpisode]:
     """``episodes`` deterministic episodes (seeds ``seed_base + i``) of one scenario.
 
     With ``video``, the first ``video_episodes`` episodes (all by default) are rendered, captioned
     with the chosen policy, and written there; ``frames``, if given, receives the same frames.
+    ``num_envs > 1`` plays them ``num_envs`` at a time in the batched vector env, each world with
+    its own copy of ``policy``: the same episodes, faster (no video there).
     """
     env_id = scenario_env_id(scenario, shared_version(policy.policies.values()))
     if episodes < 1:
         raise ValueError(f"episodes={episodes} must be >= 1")
+    if not (isinstance(num_envs, int) and num_envs >= 1):
+        raise ValueError(f"num_envs={num_envs!r} must be an int >= 1")
+    if num_envs > 1 and (video is not None or frames is not None):
+        raise ValueError("video needs num_envs=1 (the vector env does not render)")
     kwargs = {**shared_env_kwargs(policy), **(env_kwargs or {})}
     if lift:
         kwargs["lift_at_end"] = True
+    if num_envs > 1:
+        return _run_batched(policy, env_id, kwargs, episodes, lift, seed_base, num_envs)
     if video is not None:
         kwargs.update(render_mode="rgb_array", camera=camera, width=size, height=size)
     env = gymnasium.make(env_id, **kwargs)
@@ -123,26 +133,65 @@ def run_scenario(
                 )
             else:
                 end = run_episode(env, policy.act, seed_base + i, on_reset=reset)
-            info = end.final_info
-            occlusion = OCCLUSION_TYPES[int(end.reset_info["occlusion_type"])]
-            results.append(
-                SelectorEpisode(
-                    seed=end.seed,
-                    occlusion=occlusion,
-                    chosen=policy.chosen,
-                    expected=expected_policy(occlusion),
-                    reason=policy.reason,
-                    success=bool(info["is_success"]),
-                    lift_success=bool(info["lift_success"]) if lift else None,
-                    final_reward=end.final_reward,
-                    physics_error=end.physics_error,
-                )
-            )
+            results.append(_episode(end, policy, lift))
     finally:
         env.close()
     if video is not None and recorded:
         write_video(Path(video), recorded)
     return results
+
+
+def _run_batched(
+    policy: SelectorPolicy,
+    env_id: str,
+    kwargs: Mapping[str, Any],
+    episodes: int,
+    lift: bool,
+    seed_base: int,
+    num_envs: int,
+) -> list[SelectorEpisode]:
+    """``run_scenario`` on the vector env. Each world runs its own deep copy of the policy: a
+    selector (and any policy) keeps per-episode state, which worlds must not share."""
+    worlds = min(num_envs, episodes)
+    env: Any = gymnasium.make_vec(
+        env_id, num_envs=worlds, vectorization_mode="vector_entry_point", autoreset_mode="disabled", **kwargs
+    )
+    recorded: dict[int, SelectorEpisode] = {}
+
+    def agent(world_policy: SelectorPolicy) -> WorldAgent:
+        def on_reset(_: object, info: Mapping[str, Any]) -> None:
+            world_policy.reset(info)
+
+        def on_end(end: EpisodeEnd) -> None:
+            recorded[end.seed] = _episode(end, world_policy, lift)
+
+        return WorldAgent(world_policy.act, on_reset=on_reset, on_end=on_end)
+
+    seeds = [seed_base + i for i in range(episodes)]
+    try:
+        run_vector_episodes(
+            env, [agent(copy.deepcopy(policy)) for _ in range(worlds)], seeds, spare_seed=seed_base + episodes
+        )
+    finally:
+        env.close()
+    return [recorded[seed] for seed in seeds]
+
+
+def _episode(end: EpisodeEnd, policy: SelectorPolicy, lift: bool) -> SelectorEpisode:
+    """The record of an episode that just ended, with the choice ``policy`` made in it."""
+    info = end.final_info
+    occlusion = OCCLUSION_TYPES[int(end.reset_info["occlusion_type"])]
+    return SelectorEpisode(
+        seed=end.seed,
+        occlusion=occlusion,
+        chosen=policy.chosen,
+        expected=expected_policy(occlusion),
+        reason=policy.reason,
+        success=bool(info["is_success"]),
+        lift_success=bool(info["lift_success"]) if lift else None,
+        final_reward=end.final_reward,
+        physics_error=end.physics_error,
+    )
 
 
 class _CaptionedFrames:
