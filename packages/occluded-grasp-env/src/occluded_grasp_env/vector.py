@@ -16,9 +16,10 @@ step; its last observation and info are in ``infos["final_obs"]`` and ``infos["f
 truncate after ``max_episode_steps`` (the registered ids' 40) or at a physics blow-up of that
 world (``physics_error`` in its info).
 
-Not batched (yet): observations, rewards and info are computed world by world with the single
-env's own code, as are grasp-and-lift (``lift_at_end``) and the operational-space law; rendering
-is not supported.
+Batched: the torque law (``vector_physics``), the observation, the reward and the reward's info
+(``observation``, the functions the single env calls for its one world). World by world: the
+action's goal (``set_action``), grasp-and-lift (``lift_at_end``), resets and the
+operational-space law. Rendering is not supported.
 """
 
 from __future__ import annotations

@@ -1,9 +1,10 @@
 """The physics of one env step for many worlds at once: torque law batched, MuJoCo on threads.
 
 Why: one env step of the fast preset is 50 torque updates of 2 physics steps each. A single env
-pays Python's cost (about 20 µs) on every update; here one numpy call per update covers all
-worlds, and the worlds' MuJoCo calls run on a thread pool (MuJoCo releases the GIL while it
-steps, so the threads run in parallel).
+pays Python's cost (about 20 µs) on every update; here one numpy evaluation of the law per
+update covers a block of worlds. Each thread of the pool takes one block through the whole env
+step (MuJoCo releases the GIL while it steps, so one thread's MuJoCo calls overlap another's
+numpy work), and the threads meet once per env step.
 
 The batched impedance law does, world by world, the same floating-point operations in the same
 order as ``OperationalSpaceController.torques`` (numpy's stacked ``matmul`` calls the same BLAS
