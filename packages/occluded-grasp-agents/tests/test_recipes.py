@@ -48,7 +48,7 @@ def test_flags_override_the_recipe_in_any_spelling() -> None:
 
 
 def test_bad_recipes_and_ids_are_named() -> None:
-    with pytest.raises(ValueError, match=r"recipe='fast'; allowed: \['base', 'ground', 'side'\]"):
+    with pytest.raises(ValueError, match=r"recipe='fast'; allowed: \['base', 'ground', 'side', 'crossq'\]"):
         recipe_config("OccludedGrasp-Ground-v1", "fast")
     with pytest.raises(ValueError, match="env_id='CartPole-v1' is not an occluded-grasp id"):
         default_recipe("CartPole-v1")

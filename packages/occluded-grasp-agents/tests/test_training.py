@@ -355,3 +355,60 @@ def test_several_envs_step_as_one_batched_env_and_resume_exactly(tmp_path: Path)
         a = load_file(str(tmp_path / "full" / "policy" / name))
         b = load_file(str(tmp_path / "split" / "policy" / name))
         assert all(torch.equal(a[k], b[k]) for k in a), f"{name} differs after resume"
+
+
+CROSSQ = {
+    "algorithm": "crossq",
+    "policy_delay": 3,
+    "adam_beta1": 0.5,
+    "clamp_target_q": False,
+    "direct_loss": False,
+}
+
+
+def test_crossq_trains_without_targets_resumes_exactly_and_loads(tmp_path: Path) -> None:
+    full = train(tmp_path / "full", total_steps=240, **CROSSQ)
+    train(tmp_path / "split", total_steps=120, **CROSSQ)
+    train(tmp_path / "split", resume=True, total_steps=240, **CROSSQ)
+    assert type(full.loss).__name__ == "CrossQLoss" and full.target_update is None
+    assert full.optimizer.param_groups[0]["betas"] == (0.5, 0.999)
+    for name in ("actor.safetensors", "critic.safetensors"):
+        a = load_file(str(tmp_path / "full" / "policy" / name))
+        b = load_file(str(tmp_path / "split" / "policy" / name))
+        assert all(torch.equal(a[k], b[k]) for k in a), f"{name} differs after resume"
+    critic = load_file(str(tmp_path / "full" / "policy" / "critic.safetensors"))
+    assert any("running_mean" in key for key in critic)  # the renormalisation's statistics ship too
+    # The actor and temperature learn on every third update only: their logged losses come
+    # from those updates (a third of each batch's), the critic's from all.
+    logs = tmp_path / "full" / "logs" / "csv" / "scalars" / "train"
+    assert (logs / "loss_actor.csv").read_text() and (logs / "loss_qvalue.csv").read_text()
+    policy = load_policy(tmp_path / "full" / "policy")
+    assert policy.manifest["network"]["critic_batch_renorm"] is True
+    env = gymnasium.make("OccludedGrasp-Ground-v1")
+    obs, _ = env.reset(seed=0)
+    assert np.isfinite(policy.q_value(obs, policy.act(obs)))
+
+
+def test_a_policy_delay_holds_the_actor_between_its_turns(tmp_path: Path) -> None:
+    trainer = train(tmp_path / "run", total_steps=120, **CROSSQ)
+    sample = trainer.buffer.sample()
+    before = {k: v.clone() for k, v in trainer.actor.state_dict().items()}
+    trainer.progress.updates = 1  # not the actor's turn (1 % 3)
+    out = trainer.update(sample)
+    assert "loss_actor" not in out and "loss_qvalue" in out
+    assert all(torch.equal(before[k], v) for k, v in trainer.actor.state_dict().items())
+    out = trainer.update(sample)  # update 2: still the critics only
+    trainer.update(sample)  # update 3: the actor's turn
+    assert any(not torch.equal(before[k], v) for k, v in trainer.actor.state_dict().items())
+
+
+@pytest.mark.parametrize("option", ["direct_loss", "critic_layer_norm", "clamp_target_q"])
+def test_crossq_refuses_the_sac_only_options(option: str) -> None:
+    settings = {**CROSSQ, option: True, "vmap_critics": option != "direct_loss"}
+    flag = "--no-" + option.replace("_", "-")
+    with pytest.raises(
+        ValueError, match=f"algorithm='crossq' does not support {option}=True \\(pass {flag}\\)"
+    ):
+        tiny_config(**settings).validate()
+    with pytest.raises(ValueError, match=r"algorithm='td3'; allowed: \['sac', 'crossq'\]"):
+        tiny_config(algorithm="td3").validate()

@@ -21,6 +21,8 @@ MAX_ENTROPY_PER_DIM = math.log(2.0)
 #: Settings a resumed run may change: they decide how long and how visibly it runs, not what.
 #: (The device and the Ray address too: a run started on a GPU or a cluster may go on elsewhere.)
 RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes", "logger", "device", "ray_address")
+#: What ``--algorithm`` may name.
+ALGORITHMS = ("sac", "crossq")
 #: What ``--logger`` may name (see ``loggers.py``).
 LOGGERS = ("csv", "tensorboard", "wandb", "mlflow")
 
@@ -44,6 +46,11 @@ class TrainConfig:
     )
     env_kwargs: dict[str, Any] = _f({}, 'JSON object of env arguments, e.g. \'{"controller": "xz"}\'')
     total_steps: int = _f(60_000, "env steps to train for (all envs together)")
+    algorithm: str = _f(
+        "sac",
+        "sac (SAC with target critics, as in the original) or crossq (TorchRL's CrossQLoss: "
+        "batch-renormalised critics, no target critics; Bhatt et al. 2024)",
+    )
     updates_per_step: float = _f(1.0, "gradient updates per env step (the UTD ratio)")
     batch_size: int = _f(256, "transitions per gradient update")
     hidden_sizes: list[int] = _f([256, 256], "hidden layer widths of actor and critics")
@@ -51,6 +58,8 @@ class TrainConfig:
         False,
         "LayerNorm after each hidden layer of the critics (as in RLPD): steadier at many updates per step",
     )
+    policy_delay: int = _f(1, "critic updates per actor and temperature update (CrossQ uses 3)")
+    adam_beta1: float = _f(0.9, "Adam's first-moment decay for all three optimizers (CrossQ uses 0.5)")
     actor_lr: float = _f(1e-3, "Adam learning rate of the actor")
     critic_lr: float = _f(5e-4, "Adam learning rate of each critic")
     alpha_lr: float = _f(1e-3, "Adam learning rate of the entropy temperature")
@@ -167,6 +176,12 @@ class TrainConfig:
                 f"target_entropy_per_dim={self.target_entropy_per_dim} must be finite and < ln 2 = "
                 f"{MAX_ENTROPY_PER_DIM:.4f}, the entropy of a uniform action in [-1, 1]",
             ),
+            (
+                self.algorithm in ALGORITHMS,
+                f"algorithm={self.algorithm!r}; allowed: {list(ALGORITHMS)}",
+            ),
+            (self.policy_delay >= 1, f"policy_delay={self.policy_delay} must be >= 1"),
+            (0.0 <= self.adam_beta1 < 1.0, f"adam_beta1={self.adam_beta1} must be in [0, 1)"),
             (0.0 < self.gamma <= 1.0, f"gamma={self.gamma} must be in (0, 1]"),
             (0.0 < self.tau <= 1.0, f"tau={self.tau} must be in (0, 1]"),
             (
@@ -226,6 +241,17 @@ class TrainConfig:
                 check_ray_address(self.ray_address)
         except ValueError as err:
             checks.append((False, str(err)))
+        if self.algorithm == "crossq":
+            # CrossQ's critics are batch-renormalised and bootstrap from themselves: the SAC-only
+            # options have no meaning there, and a silent ignore would mislabel the run.
+            for name, value in (
+                ("direct_loss", self.direct_loss),
+                ("critic_layer_norm", self.critic_layer_norm),
+                ("clamp_target_q", self.clamp_target_q),
+            ):
+                if value:
+                    flag = "--no-" + name.replace("_", "-")
+                    checks.append((False, f"algorithm='crossq' does not support {name}=True (pass {flag})"))
         if self.direct_loss and self.vmap_critics:
             checks.append((False, "direct_loss=True needs vmap_critics=False (pass --no-vmap-critics)"))
         for ok, message in checks:

@@ -8,7 +8,7 @@ import torch
 from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.data import Bounded
-from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
+from torchrl.modules import MLP, BatchRenorm1d, ProbabilisticActor, TanhNormal, ValueOperator
 
 #: The policy and the critics read these keys; the goal is a separate input so that hindsight
 #: relabelling (which rewrites ``desired_goal``) is seen by the networks.
@@ -25,11 +25,18 @@ class NetworkSpec:
     hidden_sizes: tuple[int, ...]
     #: LayerNorm after each hidden layer of the critics (as in RLPD, Ball et al. 2023)
     critic_layer_norm: bool = False
+    #: Batch renormalisation after each hidden layer of the critics (CrossQ, Bhatt et al. 2024)
+    critic_batch_renorm: bool = False
+
+    def __post_init__(self) -> None:
+        if self.critic_layer_norm and self.critic_batch_renorm:
+            raise ValueError("a critic takes LayerNorm or batch renormalisation, not both")
 
     def to_json(self) -> dict[str, object]:
         values = {**asdict(self), "hidden_sizes": list(self.hidden_sizes)}
-        if not self.critic_layer_norm:
-            del values["critic_layer_norm"]  # the manifests of plain critics stay as they were
+        for flag in ("critic_layer_norm", "critic_batch_renorm"):
+            if not values[flag]:
+                del values[flag]  # the manifests of plain critics stay as they were
         return values
 
     @classmethod
@@ -40,6 +47,7 @@ class NetworkSpec:
             action_dim=int(values["action_dim"]),  # type: ignore[call-overload]
             hidden_sizes=tuple(int(h) for h in values["hidden_sizes"]),  # type: ignore[attr-defined]
             critic_layer_norm=bool(values.get("critic_layer_norm", False)),
+            critic_batch_renorm=bool(values.get("critic_batch_renorm", False)),
         )
 
 
@@ -75,13 +83,20 @@ def make_critic(spec: NetworkSpec) -> ValueOperator:
 
     With ``critic_layer_norm`` each hidden layer is Linear → LayerNorm → ReLU: normalised
     features bound how far the critics can extrapolate, which keeps many updates per env step
-    stable (RLPD).
+    stable (RLPD). With ``critic_batch_renorm`` it is Linear → BatchRenorm1d → ReLU (TorchRL's
+    layer, its default momentum and warm-up), as CrossQ needs: the loss pushes the transitions
+    and their successors through the critic as one batch, so both see the same statistics.
     """
     norm: dict[str, object] = {}
     if spec.critic_layer_norm:
         norm = {
             "norm_class": nn.LayerNorm,
             "norm_kwargs": [{"normalized_shape": h} for h in spec.hidden_sizes],
+        }
+    if spec.critic_batch_renorm:
+        norm = {
+            "norm_class": BatchRenorm1d,
+            "norm_kwargs": [{"num_features": h} for h in spec.hidden_sizes],
         }
     net = MLP(
         in_features=spec.observation_dim + spec.goal_dim + spec.action_dim,

@@ -97,6 +97,8 @@ class LoadedPolicy:
         """min(Q1, Q2) of one observation and action, the value SAC bootstraps with."""
         td = self._inputs(observation)
         td["action"] = torch.as_tensor(np.asarray(action), dtype=torch.float32, device=self.device)
+        if self.spec.critic_batch_renorm and td.batch_dims == 0:
+            td = td.unsqueeze(0)  # batch renormalisation takes batches only, even in eval mode
         values = [critic(td.clone())["state_action_value"] for critic in self.critics]
         return float(torch.minimum(*values).reshape(-1)[0])
 

@@ -38,6 +38,22 @@ RECIPES: Final[dict[str, dict[str, Any]]] = {
     },
     # The shipped Side policy's recipe: three updates per env step.
     "side": {**_MEASURED, "updates_per_step": 3.0},
+    # CrossQ (Bhatt et al. 2024) as its authors run it, at this project's network size: one
+    # update per env step, batch-renormalised critics without targets, the actor and temperature
+    # every third update, Adam's beta1 0.5, learning rates 1e-3; the Ground recipe's entropy
+    # target. Under screening (docs/experiments), not a default.
+    "crossq": {
+        **_MEASURED,
+        "algorithm": "crossq",
+        "updates_per_step": 1.0,
+        "policy_delay": 3,
+        "adam_beta1": 0.5,
+        "actor_lr": 1e-3,
+        "critic_lr": 1e-3,
+        "alpha_lr": 1e-3,
+        "target_entropy_per_dim": -0.5,
+        "clamp_target_q": False,
+    },
 }
 #: Each task's recipe (by the env's ``occlusion`` setting). None is Side's box without the wall,
 #: Mixed holds Ground's case, the harder one.

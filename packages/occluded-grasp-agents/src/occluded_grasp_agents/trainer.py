@@ -25,7 +25,7 @@ from tensordict import TensorDict, TensorDictBase
 from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-from torchrl.objectives import SoftUpdate, ValueEstimators, group_optimizers
+from torchrl.objectives import CrossQLoss, SoftUpdate, ValueEstimators, group_optimizers
 from torchrl.weight_update import SharedMemWeightSyncScheme
 
 from occluded_grasp_agents.adr import ADR, Rounds, load_adr_config
@@ -116,6 +116,7 @@ class Trainer:
             action_dim=int(probe.action_space.shape[0]),  # type: ignore[index]
             hidden_sizes=tuple(config.hidden_sizes),
             critic_layer_norm=config.critic_layer_norm,
+            critic_batch_renorm=config.algorithm == "crossq",
         )
         base_ranges = unwrapped.randomization
         probe.close()
@@ -138,23 +139,40 @@ class Trainer:
         # The modules go to the device before the loss takes their parameters (it keeps those,
         # and the actor the collector reads is this one on CPU).
         self.actor = make_actor(self.spec).to(self.device)
-        self.loss = ClampedTargetSACLoss(
-            actor_network=self.actor,
-            qvalue_network=make_critic(self.spec).to(self.device),
-            num_qvalue_nets=2,
-            loss_function=config.loss_function,
-            alpha_init=1.0,
-            # −|A| by default, as in the original (TorchRL's "auto" gives the same −6.0)
-            target_entropy=config.target_entropy_per_dim * self.spec.action_dim,
-            delay_qvalue=True,
-            clamp_target_q=config.clamp_target_q,
-            deactivate_vmap=not config.vmap_critics,
-        )
+        critic = make_critic(self.spec).to(self.device)
+        target_entropy = config.target_entropy_per_dim * self.spec.action_dim
+        self.loss: ClampedTargetSACLoss | CrossQLoss
+        if config.algorithm == "crossq":
+            self.loss = CrossQLoss(
+                actor_network=self.actor,
+                qvalue_network=critic,
+                num_qvalue_nets=2,
+                loss_function=config.loss_function,
+                alpha_init=1.0,
+                target_entropy=target_entropy,
+                deactivate_vmap=not config.vmap_critics,
+            )
+        else:
+            self.loss = ClampedTargetSACLoss(
+                actor_network=self.actor,
+                qvalue_network=critic,
+                num_qvalue_nets=2,
+                loss_function=config.loss_function,
+                alpha_init=1.0,
+                # −|A| by default, as in the original (TorchRL's "auto" gives the same −6.0)
+                target_entropy=target_entropy,
+                delay_qvalue=True,
+                clamp_target_q=config.clamp_target_q,
+                deactivate_vmap=not config.vmap_critics,
+            )
         self.loss.make_value_estimator(ValueEstimators.TD0, gamma=config.gamma)
         self.loss_forward: Callable[[TensorDictBase], Mapping[str, torch.Tensor]] = (
-            DirectSACLoss(self.loss) if config.direct_loss else self.loss
+            DirectSACLoss(self.loss)
+            if config.direct_loss and isinstance(self.loss, ClampedTargetSACLoss)
+            else self.loss
         )
-        self.target_update = SoftUpdate(self.loss, tau=config.tau)
+        #: SAC's soft update of the target critics; CrossQ has none.
+        self.target_update = SoftUpdate(self.loss, tau=config.tau) if config.algorithm == "sac" else None
         #: The actor the envs run: on CPU with MuJoCo; a copy of the learner's actor, refreshed
         #: before every batch, when the learner is on another device.
         self.collection_actor = self.actor if self.device.type == "cpu" else make_actor(self.spec)
@@ -170,10 +188,15 @@ class Trainer:
             else None
         )
         # One optimizer over three parameter groups, each with its own learning rate.
+        betas = (config.adam_beta1, 0.999)
         self.optimizer = group_optimizers(
-            torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=config.actor_lr),
-            torch.optim.Adam(self.loss.qvalue_network_params.values(True, True), lr=config.critic_lr),
-            torch.optim.Adam([self.loss.log_alpha], lr=config.alpha_lr),
+            torch.optim.Adam(
+                self.loss.actor_network_params.values(True, True), lr=config.actor_lr, betas=betas
+            ),
+            torch.optim.Adam(
+                self.loss.qvalue_network_params.values(True, True), lr=config.critic_lr, betas=betas
+            ),
+            torch.optim.Adam([self.loss.log_alpha], lr=config.alpha_lr, betas=betas),
         )
 
         # --- buffer -------------------------------------------------------------------------
@@ -405,8 +428,10 @@ class Trainer:
         if trial is not None and trial_score is not None and self.adr is not None:
             out[f"trial_{self.adr.boundaries[trial.boundary].name}"] = trial_score
         for key in ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy"):
-            if losses:
-                out[key] = float(np.mean([loss[key] for loss in losses]))
+            # With a policy delay the actor's terms come from its own updates only.
+            values = [loss[key] for loss in losses if key in loss]
+            if values:
+                out[key] = float(np.mean(values))
         return out
 
     def _refresh_collection_actor(self) -> None:
@@ -427,17 +452,44 @@ class Trainer:
         trainable parameters (the actor loss uses detached critic parameters, the critic target
         is computed without gradients), so one backward pass gives each its own gradient.
         """
-        td = self.loss_forward(sample.to(self.device))
-        total = td["loss_actor"] + td["loss_qvalue"] + td["loss_alpha"]
+        sample = sample.to(self.device)
+        keys = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")
+        actor_turn = self.progress.updates % self.config.policy_delay == 0
+        if self.config.algorithm == "crossq":
+            losses = self._crossq_losses(sample, actor_turn)
+        else:
+            td = self.loss_forward(sample)
+            losses = {key: td[key] for key in keys}
+            if not actor_turn:  # the critics learn; actor and temperature wait their turn
+                losses = {"loss_qvalue": losses["loss_qvalue"]}
+        total = sum(losses[key] for key in ("loss_actor", "loss_qvalue", "loss_alpha") if key in losses)
         self.optimizer.zero_grad(set_to_none=True)
-        torch.autograd.backward(total)
-        self.optimizer.step()
-        self.target_update.step()
-        if self.averaged_actor is not None:
+        torch.autograd.backward(total)  # type: ignore[arg-type]
+        self.optimizer.step()  # parameters without a gradient (actor, temperature) stay as they are
+        if self.target_update is not None:
+            self.target_update.step()
+        if self.averaged_actor is not None and actor_turn:
             self.averaged_actor.update_parameters(self.actor)
         self.progress.updates += 1
-        keys = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")
-        return {key: float(td[key].detach()) for key in keys}
+        return {key: float(value.detach()) for key, value in losses.items()}
+
+    def _crossq_losses(self, sample: TensorDictBase, actor_turn: bool) -> dict[str, torch.Tensor]:
+        """CrossQLoss's terms, the actor's and the temperature's only on the actor's turn (its
+        critic pass is then skipped too, which is the point of the delay on a CPU)."""
+        loss = self.loss
+        assert isinstance(loss, CrossQLoss)
+        loss_qvalue, _ = loss.qvalue_loss(sample)
+        losses = {"loss_qvalue": loss_qvalue}
+        if actor_turn:
+            loss_actor, metadata = loss.actor_loss(sample)
+            log_prob = metadata["log_prob"]
+            losses.update(
+                loss_actor=loss_actor,
+                loss_alpha=loss.alpha_loss(log_prob),
+                alpha=loss.log_alpha.detach().exp(),
+                entropy=-log_prob.mean(),
+            )
+        return losses
 
     # --- evaluation ---------------------------------------------------------------------------
 
