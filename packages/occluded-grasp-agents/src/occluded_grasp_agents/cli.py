@@ -251,7 +251,7 @@ def sweep_main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="occluded-grasp-sweep",
         description="Run one occluded-grasp-train recipe over several seeds, resumably, and summarise it "
-        "(summary.json with steps to 90 %% per seed and their IQM; curves.png). Everything after -- "
+        "(summary.json with steps to 90 % per seed and their IQM; curves.png). Everything after -- "
         "goes to occluded-grasp-train.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
