@@ -386,6 +386,11 @@ class Trainer:
         torch.set_num_threads(1)
         try:
             with self._naming_dead_workers():
+                # A worker that died during the updates: stop now. Pushing the weights first
+                # would wait TorchRL's 60 s for the dead worker's acknowledgement.
+                dead = _dead_workers(getattr(self.collector, "procs", []))
+                if dead:
+                    raise RuntimeError(", ".join(dead))
                 if self.collects_in_process or cfg.collector_mode == "sync" or not self._async_seeded:
                     self.collector.set_seed(cfg.seed * 1_000_003 + p.batches * cfg.num_envs * cfg.collectors)
                     self._async_seeded = True
