@@ -13,6 +13,8 @@ from torchrl.modules import MLP, BatchRenorm1d, ProbabilisticActor, TanhNormal, 
 #: The policy and the critics read these keys; the goal is a separate input so that hindsight
 #: relabelling (which rewrites ``desired_goal``) is seen by the networks.
 OBSERVATION_KEYS = ("observation", "desired_goal")
+#: Training batches for which the critics' batch renormalisation is plain batch normalisation.
+BATCH_RENORM_WARMUP = 100_000
 
 
 @dataclass(frozen=True)
@@ -84,8 +86,11 @@ def make_critic(spec: NetworkSpec) -> ValueOperator:
     With ``critic_layer_norm`` each hidden layer is Linear → LayerNorm → ReLU: normalised
     features bound how far the critics can extrapolate, which keeps many updates per env step
     stable (RLPD). With ``critic_batch_renorm`` it is Linear → BatchRenorm1d → ReLU (TorchRL's
-    layer, its default momentum and warm-up), as CrossQ needs: the loss pushes the transitions
-    and their successors through the critic as one batch, so both see the same statistics.
+    layer, its default momentum), as CrossQ needs: the loss pushes the transitions and their
+    successors through the critic as one batch, so both see the same statistics. The layers
+    act as plain batch normalisation for their first ``BATCH_RENORM_WARMUP`` training batches,
+    the CrossQ authors' 100k (TorchRL's default is 10k; with it the Ground critics diverged soon
+    after the switch, see the experiment journal).
     """
     norm: dict[str, object] = {}
     if spec.critic_layer_norm:
@@ -96,7 +101,9 @@ def make_critic(spec: NetworkSpec) -> ValueOperator:
     if spec.critic_batch_renorm:
         norm = {
             "norm_class": BatchRenorm1d,
-            "norm_kwargs": [{"num_features": h} for h in spec.hidden_sizes],
+            "norm_kwargs": [
+                {"num_features": h, "warmup_steps": BATCH_RENORM_WARMUP} for h in spec.hidden_sizes
+            ],
         }
     net = MLP(
         in_features=spec.observation_dim + spec.goal_dim + spec.action_dim,
