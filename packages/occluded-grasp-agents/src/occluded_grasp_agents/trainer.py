@@ -142,28 +142,21 @@ class Trainer:
         critic = make_critic(self.spec).to(self.device)
         target_entropy = config.target_entropy_per_dim * self.spec.action_dim
         self.loss: ClampedTargetSACLoss | CrossQLoss
+        common: dict[str, Any] = {
+            "actor_network": self.actor,
+            "qvalue_network": critic,
+            "num_qvalue_nets": 2,
+            "loss_function": config.loss_function,
+            "alpha_init": 1.0,
+            "target_entropy": target_entropy,
+            "deactivate_vmap": not config.vmap_critics,
+        }
         if config.algorithm == "crossq":
-            self.loss = CrossQLoss(
-                actor_network=self.actor,
-                qvalue_network=critic,
-                num_qvalue_nets=2,
-                loss_function=config.loss_function,
-                alpha_init=1.0,
-                target_entropy=target_entropy,
-                deactivate_vmap=not config.vmap_critics,
-            )
+            self.loss = CrossQLoss(**common)
         else:
+            # −|A| by default, as in the original (TorchRL's "auto" gives the same −6.0)
             self.loss = ClampedTargetSACLoss(
-                actor_network=self.actor,
-                qvalue_network=critic,
-                num_qvalue_nets=2,
-                loss_function=config.loss_function,
-                alpha_init=1.0,
-                # −|A| by default, as in the original (TorchRL's "auto" gives the same −6.0)
-                target_entropy=target_entropy,
-                delay_qvalue=True,
-                clamp_target_q=config.clamp_target_q,
-                deactivate_vmap=not config.vmap_critics,
+                **common, delay_qvalue=True, clamp_target_q=config.clamp_target_q
             )
         self.loss.make_value_estimator(ValueEstimators.TD0, gamma=config.gamma)
         self.loss_forward: Callable[[TensorDictBase], Mapping[str, torch.Tensor]] = (
@@ -451,9 +444,11 @@ class Trainer:
     # --- the update ---------------------------------------------------------------------------
 
     def update(self, sample: TensorDictBase) -> dict[str, float]:
-        """One gradient step of critics, actor and temperature, then the soft target update.
+        """One gradient step of the critics (and, on its turn, of actor and temperature), then
+        SAC's soft target update.
 
-        The three losses come from one forward pass of ``SACLoss``; their graphs do not share
+        SAC's losses come from one forward pass of ``SACLoss``, CrossQ's from ``CrossQLoss``'s
+        separate terms; their graphs do not share
         trainable parameters (the actor loss uses detached critic parameters, the critic target
         is computed without gradients), so one backward pass gives each its own gradient.
         """
