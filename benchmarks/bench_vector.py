@@ -29,11 +29,11 @@ from unittest import mock
 import gymnasium
 import mujoco
 import numpy as np
+from mujoco import batch as mujoco_batch
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.io import write_json
 from occluded_grasp_agents.machine import describe_machine
-from occluded_grasp_env import vector_physics
 from occluded_grasp_env.env import MAX_EPISODE_STEPS
 from occluded_grasp_env.scripted import move_towards
 from occluded_grasp_env.vector import OccludedGraspVectorEnv
@@ -66,19 +66,17 @@ def run(env: Any, steps: int, num_envs: int) -> float:
     return steps * num_envs / elapsed
 
 
-class _RecordingMujoco:
-    """Stands in for the ``mujoco`` module inside ``vector_physics`` while a run is recorded:
-    every ``mj_step2`` (the call that applies a torque update) logs that world's controls."""
+def _recording_step(log: dict[int, list[np.ndarray]]) -> Any:
+    """Stands in for ``mujoco.batch.Batch.step`` while a run is recorded: every call (one
+    torque update of every world) logs each world's controls, then steps."""
+    real_step = mujoco_batch.Batch.step
 
-    def __init__(self, log: dict[int, list[np.ndarray]]) -> None:
-        self._log = log
+    def step(self: mujoco_batch.Batch, *args: Any, **kwargs: Any) -> None:
+        for sim, ctrl in enumerate(self.bind("ctrl")):
+            log.setdefault(sim, []).append(ctrl.copy())
+        real_step(self, *args, **kwargs)
 
-    def mj_step2(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        self._log.setdefault(id(data), []).append(data.ctrl.copy())
-        mujoco.mj_step2(model, data)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(mujoco, name)
+    return step
 
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -108,12 +106,12 @@ def record(num_envs: int, steps: int) -> list[World]:
             obs, _ = env.reset(seed=0 if step == 0 else None)
         log: dict[int, list[np.ndarray]] = {}
         starts = [_state(e.model, e.data) for e in vec.envs]
-        with mock.patch.object(vector_physics, "mujoco", _RecordingMujoco(log)):
+        with mock.patch.object(mujoco_batch.Batch, "step", _recording_step(log)):
             obs, _, terminated, _, info = env.step(push_actions(obs, step, num_envs))
         if np.any(info.get("physics_error", False)) or np.any(terminated):
             raise RuntimeError(f"a world blew up or terminated at step {step}")
-        for e, start in zip(vec.envs, starts, strict=True):
-            worlds.append((e.model, start, log[id(e.data)], _state(e.model, e.data, _CHECK)))
+        for sim, (e, start) in enumerate(zip(vec.envs, starts, strict=True)):
+            worlds.append((e.model, start, log[sim], _state(e.model, e.data, _CHECK)))
     env.close()
     return worlds
 

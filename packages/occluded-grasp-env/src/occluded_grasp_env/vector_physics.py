@@ -1,33 +1,41 @@
-"""The physics of one env step for many worlds at once: torque law batched, MuJoCo on threads.
+"""The physics of one env step for many worlds at once: MuJoCo's batch on its thread pool, the
+torque law batched in numpy.
 
 Why: one env step of the fast preset is 50 torque updates of 2 physics steps each. A single env
-pays Python's cost (about 20 µs) on every update; here one numpy evaluation of the law per
-update covers a block of worlds. Each thread of the pool takes one block through the whole env
-step (MuJoCo releases the GIL while it steps, so one thread's MuJoCo calls overlap another's
-numpy work), and the threads meet once per env step.
+pays Python's cost on every update and world; here each update is one numpy evaluation of the
+law for all worlds and one call of ``mujoco.batch.Batch.step``, which steps every world on
+MuJoCo's own thread pool with the GIL released for the whole batch. (Threads of our own, each
+calling MuJoCo per world, scaled 1.4× on two cores: every short call handed the GIL over.)
 
-The batched impedance law does, world by world, the same floating-point operations in the same
-order as ``OperationalSpaceController.torques`` (numpy's stacked ``matmul`` calls the same BLAS
-kernel per world as ``@`` does on one), so world i's physics is bit for bit a single env's
-(``tests/test_vector.py`` holds it to that). Contact makes these dynamics chaotic: a relative
+Bitwise parity with the single env (``tests/test_vector.py`` holds it to that): the batch is a
+loop of ``mj_step`` per world, bit for bit; the batched impedance law does, world by world, the
+floating-point operations of ``OperationalSpaceController.torques`` in the same order (numpy's
+stacked ``matmul`` calls the same BLAS kernel per world as ``@`` on one); the grip-site Jacobian
+is ``mj_jac``'s arithmetic on the batch's ``cdof`` and ``subtree_com`` (``Batch.jac`` would run
+the kinematics again per world and update). Contact makes these dynamics chaotic: a relative
 difference of 1e-15 in a torque grows to 1e-7 in the observation within 30 steps, so anything
-less than bitwise equality would break parity with the single env.
+less than bitwise equality would break parity.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
+from mujoco import batch as mujoco_batch
 
 from occluded_grasp_env.scene import _contiguous
 
 if TYPE_CHECKING:
     from occluded_grasp_env.env import OccludedGraspEnv
+
+_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+_VEL = mujoco.mjtStage.mjSTAGE_VEL
+_NONE = mujoco.mjtStage.mjSTAGE_NONE
+#: What the torque law reads, per world (the Jacobian's inputs included).
+_LAW_INPUTS = ("site_xpos", "site_xmat", "qvel", "qfrc_bias", "cdof", "subtree_com")
 
 
 class WorldStepper:
@@ -37,12 +45,10 @@ class WorldStepper:
         if not (isinstance(num_threads, int) and num_threads >= 1):
             raise ValueError(f"num_threads={num_threads!r} must be an int >= 1")
         self.num_threads = num_threads
-        self._pool: ThreadPoolExecutor | None = None
+        self._batch: mujoco_batch.Batch | None = None
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+        self._batch = None
 
     def step(self, envs: Sequence[OccludedGraspEnv]) -> list[bool]:
         """Simulate one env step of every env (their controllers hold the goals); per env,
@@ -63,142 +69,138 @@ class WorldStepper:
         self._ticks_batched(envs)
         return [env._blew_up(counts) for env, counts in zip(envs, before, strict=True)]
 
-    # --- the batched loop --------------------------------------------------------------------
-
-    def _chunks(self, count: int) -> list[range]:
-        size = math.ceil(count / min(self.num_threads, count))
-        return [range(start, min(start + size, count)) for start in range(0, count, size)]
-
-    def _run(self, work: list[range], job: Callable[[range], None]) -> None:
-        """``job`` on every chunk of worlds: the first on this thread, the others on the pool's."""
-        if len(work) > 1 and self._pool is None:
-            self._pool = ThreadPoolExecutor(max_workers=self.num_threads - 1, thread_name_prefix="mujoco")
-        futures = [self._pool.submit(job, chunk) for chunk in work[1:]] if self._pool else []
-        job(work[0])
-        for future in futures:
-            future.result()
+    def _batch_for(self, models: list[mujoco.MjModel]) -> mujoco_batch.Batch:
+        """The batch, one persistent simulation per world, running on the worlds' own models
+        (their box sizes and masses differ; the layout is the scene's)."""
+        if self._batch is None or self._batch.nsim != len(models):
+            self._batch = mujoco_batch.Batch(models[0], len(models), self.num_threads, persistent=True)
+            for name in _LAW_INPUTS:
+                self._batch.bind(name)
+        # Cheap (microseconds), and a reset may have recompiled or re-massed any world's model.
+        self._batch.set_models(models)
+        return self._batch
 
     def _ticks_batched(self, envs: Sequence[OccludedGraspEnv]) -> None:
-        n = len(envs)
         models = [env.model for env in envs]
         datas = [env.data for env in envs]
-        ids = [env.ids for env in envs]
-        nv = models[0].nv
-        if any(m.nv != nv for m in models):
-            raise ValueError("all worlds must have the same number of dofs")
-        site = [i.grip_site for i in ids]
-        arm = ids[0].arm_dofs
-        ctrl_index = [i.arm_ctrl for i in ids]
-        current = envs[0].osc_kinematics == "current"
-        extra = envs[0].control_substeps - 1
-        ticks = envs[0].ticks_per_step
+        ids = envs[0].ids
+        if any(env.ids.grip_site != ids.grip_site or env.ids.arm_dofs != ids.arm_dofs for env in envs):
+            raise ValueError("all worlds must share the scene's layout")
+        if any(not np.array_equal(env.ids.arm_ctrl, ids.arm_ctrl) for env in envs):
+            raise ValueError("all worlds must share the scene's layout")
+        batch = self._batch_for(models)
+        for model, data, row in zip(models, datas, batch.state, strict=True):
+            mujoco.mj_getState(model, data, row, _STATE)
+        jacobian = _SiteJacobian(models[0], ids.grip_site, len(envs))
         controllers = [env.controller for env in envs]
-        goal_pos = np.stack([c.goal_pos for c in controllers])
-        goal_rot = np.stack([c.goal_rot for c in controllers])
-        kp = np.stack([c._kp for c in controllers])
-        kd = np.stack([c._kd for c in controllers])
-        low = np.stack([i.arm_ctrl_low for i in ids])
-        high = np.stack([i.arm_ctrl_high for i in ids])
-        jac = np.zeros((n, 6, nv))
-        torques = np.zeros((n, 7))
-        # A slice gives a view to write through (a fancy index would write into a copy).
-        ctrl_views = [
-            d.ctrl[_contiguous([int(a) for a in c])] for d, c in zip(datas, ctrl_index, strict=True)
-        ]
-        # Per world, everything a tick passes to MuJoCo, bound once: the loop then only calls.
-        calls = [
-            (models[w], datas[w], ctrl_views[w], torques[w], jac[w, :3], jac[w, 3:], site[w])
-            for w in range(n)
-        ]
-        step1, step2, step, jac_site = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step, mujoco.mj_jacSite
-
-        def simulate(chunk: range) -> None:
-            """The whole env step of a contiguous block of worlds. One pool task per block and
-            step: a thread's numpy work (which holds the GIL) overlaps the other threads' MuJoCo
-            calls (which release it), and the threads meet once per env step, not per update."""
-            rows = slice(chunk.start, chunk.stop)
-            state = _StateGather(datas[rows], site[rows], arm, nv)
-            law = (jac[rows], goal_pos[rows], goal_rot[rows], kp[rows], kd[rows], low[rows], high[rows])
-            block_torques = torques[rows]
-            block = calls[rows]
-            # As OccludedGraspEnv._simulate: with "current" kinematics each update reads
-            # mj_step1's results for the state it acts on, and the step ends with one more
-            # mj_step1 (what the observation reads); the last Jacobian is not used.
-            for model, data, _, _, jac_pos, jac_rot, world_site in block:
-                if current:
-                    step1(model, data)
-                jac_site(model, data, jac_pos, jac_rot, world_site)
-            for _ in range(ticks):
-                block_torques[:] = _impedance_torques(state.gather(), arm, *law)
-                if current:
-                    for model, data, ctrl, tau, jac_pos, jac_rot, world_site in block:
-                        ctrl[:] = tau
-                        step2(model, data)
-                        if extra:
-                            step(model, data, extra)
-                        step1(model, data)
-                        jac_site(model, data, jac_pos, jac_rot, world_site)
-                else:
-                    for model, data, ctrl, tau, jac_pos, jac_rot, world_site in block:
-                        ctrl[:] = tau
-                        step(model, data, extra + 1)
-                        jac_site(model, data, jac_pos, jac_rot, world_site)
-
-        self._run(self._chunks(n), simulate)
-
-
-class _StateGather:
-    """What the torque law reads of every world, copied into one preallocated array per update.
-
-    One ``np.concatenate`` of all the worlds' views costs a third of four ``np.stack`` calls;
-    the law then reads column blocks of it (views)."""
-
-    def __init__(self, datas: Sequence[mujoco.MjData], site: Sequence[int], arm: slice, nv: int) -> None:
-        self._views = [
-            view
-            for d, s in zip(datas, site, strict=True)
-            for view in (d.site_xpos[s], d.site_xmat[s], d.qvel, d.qfrc_bias[arm])
-        ]
-        n_arm = arm.stop - arm.start
-        self._flat = np.empty(len(datas) * (12 + nv + n_arm))
-        table = self._flat.reshape(len(datas), -1)
-        self._state = (
-            table[:, :3],
-            table[:, 3:12].reshape(-1, 3, 3),
-            table[:, 12 : 12 + nv],
-            table[:, 12 + nv :],
+        law = _ImpedanceLaw(
+            arm=ids.arm_dofs,
+            goal_pos=np.stack([c.goal_pos for c in controllers]),
+            goal_rot=np.stack([c.goal_rot for c in controllers]),
+            kp=np.stack([c._kp for c in controllers]),
+            kd=np.stack([c._kd for c in controllers]),
+            low=np.stack([env.ids.arm_ctrl_low for env in envs]),
+            high=np.stack([env.ids.arm_ctrl_high for env in envs]),
         )
+        ctrl = batch.bind("ctrl")
+        live = [batch.bind(name) for name in _LAW_INPUTS]
+        arm_ctrl = _contiguous([int(a) for a in ids.arm_ctrl])  # basic indexing: cheaper than a fancy index
+        site = ids.grip_site
+        substeps = envs[0].control_substeps
+        if envs[0].osc_kinematics == "current":
+            # As OccludedGraspEnv._simulate: each update reads the kinematics of the state it
+            # acts on (mj_step1's, here the batch's velocity stage, which its next step continues
+            # from), and the step ends with that stage at the final state, what the observation
+            # reads.
+            batch.forward(stage=_VEL)
+            source: Sequence[np.ndarray] = live
+            stage = _VEL
+        else:
+            # "previous" kinematics: the first update reads what the worlds' last mj_step left
+            # (one substep behind), which only their own MjData hold; later ones the batch's.
+            source = [np.stack([getattr(d, name) for d in datas]) for name in _LAW_INPUTS]
+            stage = _NONE
+        for _ in range(envs[0].ticks_per_step):
+            xpos, xmat, qvel, bias, cdof, subtree_com = source
+            pos = xpos[:, site]
+            jac = jacobian(pos, cdof, subtree_com)
+            ctrl[:, arm_ctrl] = law(pos, xmat[:, site].reshape(-1, 3, 3), qvel, bias, jac)
+            batch.step(nstep=substeps, stage=stage)
+            source = live  # bound once: live arrays the batch refreshes after every call
+        for sim, data in enumerate(datas):
+            batch.get_data(sim, data)
 
-    def gather(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        np.concatenate(self._views, out=self._flat)
-        return self._state
+
+class _SiteJacobian:
+    """``mj_jacSite`` of one site for every world, as ``mj_jac`` computes it: per dof of the
+    site's body chain, rotation = cdof's angular part, translation = its linear part plus
+    angular × (site − subtree com of the chain's root)."""
+
+    def __init__(self, model: mujoco.MjModel, site: int, worlds: int) -> None:
+        body = int(model.site_bodyid[site])
+        self._root = int(model.body_rootid[body])
+        while body and not model.body_dofnum[body]:
+            body = int(model.body_parentid[body])
+        chain = []
+        dof = int(model.body_dofadr[body] + model.body_dofnum[body] - 1) if body else -1
+        while dof >= 0:
+            chain.append(dof)
+            dof = int(model.dof_parentid[dof])
+        chain.sort()
+        # A slice where the chain is contiguous (the arm's): it writes without fancy indexing.
+        contiguous = chain == list(range(chain[0], chain[0] + len(chain))) if chain else False
+        self._chain: slice | np.ndarray = (
+            slice(chain[0], chain[-1] + 1) if contiguous else np.array(chain, dtype=int)
+        )
+        self._jac = np.zeros((worlds, 6, model.nv))  # off the chain, zero for good
+
+    def __call__(self, point: np.ndarray, cdof: np.ndarray, subtree_com: np.ndarray) -> np.ndarray:
+        """(worlds, 6, nv): translation rows, then rotation rows; zero off the chain."""
+        offset = point - subtree_com[:, self._root]
+        motion = cdof[:, self._chain]
+        ang = motion[:, :, :3]
+        # mju_cross(ang, offset) = (a1 o2 − a2 o1, a2 o0 − a0 o2, a0 o1 − a1 o0), then mj_jac's
+        # sum with the linear part, in that order.
+        cross = ang[:, :, _NEXT] * offset[:, None, _AFTER] - ang[:, :, _AFTER] * offset[:, None, _NEXT]
+        self._jac[:, :3, self._chain] = (motion[:, :, 3:] + cross).transpose(0, 2, 1)
+        self._jac[:, 3:, self._chain] = ang.transpose(0, 2, 1)
+        return self._jac
 
 
+_NEXT = np.array([1, 2, 0])
+_AFTER = np.array([2, 0, 1])
 _VEE_PLUS = np.array([7, 2, 3])
 _VEE_MINUS = np.array([5, 6, 1])
 
 
-def _impedance_torques(
-    state: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-    arm: slice,
-    jac: np.ndarray,
-    goal_pos: np.ndarray,
-    goal_rot: np.ndarray,
-    kp: np.ndarray,
-    kd: np.ndarray,
-    low: np.ndarray,
-    high: np.ndarray,
-) -> np.ndarray:
+class _ImpedanceLaw:
     """``OperationalSpaceController.torques`` (impedance law) for every world, bit for bit."""
-    pos, rot, qvel, bias = state
-    error = np.empty((len(pos), 6))
-    error[:, :3] = goal_pos - pos
-    # orientation_error's vee of A − Aᵀ (A = G Rᵀ): A[2,1] − A[1,2], A[0,2] − A[2,0], A[1,0] − A[0,1].
-    a = np.matmul(goal_rot, rot.transpose(0, 2, 1)).reshape(-1, 9)
-    np.subtract(a[:, _VEE_PLUS], a[:, _VEE_MINUS], out=error[:, 3:])
-    error[:, 3:] *= 0.5
-    wrench = kp * error - kd * np.matmul(jac, qvel[:, :, None])[:, :, 0]
-    tau = np.matmul(jac[:, :, arm].transpose(0, 2, 1), wrench[:, :, None])[:, :, 0]
-    tau += bias
-    result: np.ndarray = np.minimum(np.maximum(tau, low), high)
-    return result
+
+    def __init__(
+        self,
+        *,
+        arm: slice,
+        goal_pos: np.ndarray,
+        goal_rot: np.ndarray,
+        kp: np.ndarray,
+        kd: np.ndarray,
+        low: np.ndarray,
+        high: np.ndarray,
+    ) -> None:
+        self.arm, self.goal_pos, self.goal_rot = arm, goal_pos, goal_rot
+        self.kp, self.kd, self.low, self.high = kp, kd, low, high
+
+    def __call__(
+        self, pos: np.ndarray, rot: np.ndarray, qvel: np.ndarray, bias: np.ndarray, jac: np.ndarray
+    ) -> np.ndarray:
+        error = np.empty((len(pos), 6))
+        error[:, :3] = self.goal_pos - pos
+        # orientation_error's vee of A − Aᵀ (A = G Rᵀ): A[2,1] − A[1,2], A[0,2] − A[2,0], A[1,0] − A[0,1].
+        a = np.matmul(self.goal_rot, rot.transpose(0, 2, 1)).reshape(-1, 9)
+        np.subtract(a[:, _VEE_PLUS], a[:, _VEE_MINUS], out=error[:, 3:])
+        error[:, 3:] *= 0.5
+        wrench = self.kp * error - self.kd * np.matmul(jac, qvel[:, :, None])[:, :, 0]
+        tau = np.matmul(jac[:, :, self.arm].transpose(0, 2, 1), wrench[:, :, None])[:, :, 0]
+        tau += bias[:, self.arm]
+        result: np.ndarray = np.minimum(np.maximum(tau, self.low), self.high)
+        return result
