@@ -68,6 +68,11 @@ class TrainConfig:
         "the temperature's target policy entropy per action dimension (nats); -1 gives SAC's "
         "usual -|A|, as in the original; higher keeps training actions noisier",
     )
+    noise_beta: float = _f(
+        0.0,
+        "colored exploration noise: the training actions' Gaussian noise has power spectrum 1/f^beta "
+        "over each episode (1: pink, 2: red; Eberhard et al. 2023); 0: independent per step, SAC's own",
+    )
     gamma: float = _f(0.99, "discount factor")
     tau: float = _f(0.005, "soft target update rate per gradient update")
     loss_function: str = _f("l2", "critic loss: l2 (the original SAC), l1 or smooth_l1")
@@ -182,6 +187,16 @@ class TrainConfig:
             ),
             (self.policy_delay >= 1, f"policy_delay={self.policy_delay} must be >= 1"),
             (0.0 <= self.adam_beta1 < 1.0, f"adam_beta1={self.adam_beta1} must be in [0, 1)"),
+            (
+                0.0 <= self.noise_beta <= 4.0,
+                f"noise_beta={self.noise_beta} must be in [0, 4] (0 white, 1 pink, 2 red)",
+            ),
+            (
+                self.noise_beta == 0.0 or (self.collectors == 1 and not self.ray_address),
+                f"noise_beta={self.noise_beta} draws each episode's noise in this process: use "
+                f"--collectors 1 without --ray-address (got collectors={self.collectors}, "
+                f"ray_address={self.ray_address!r})",
+            ),
             (0.0 < self.gamma <= 1.0, f"gamma={self.gamma} must be in (0, 1]"),
             (0.0 < self.tau <= 1.0, f"tau={self.tau} must be in (0, 1]"),
             (

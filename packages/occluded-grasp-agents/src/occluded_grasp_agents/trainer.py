@@ -25,6 +25,7 @@ from tensordict import TensorDict, TensorDictBase
 from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 from torchrl.collectors import Collector, MultiAsyncCollector, MultiSyncCollector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import ProbabilisticActor
 from torchrl.objectives import CrossQLoss, SoftUpdate, ValueEstimators, group_optimizers
 from torchrl.weight_update import SharedMemWeightSyncScheme
 
@@ -35,6 +36,7 @@ from occluded_grasp_agents.devices import resolve_device
 from occluded_grasp_agents.direct_loss import DirectSACLoss
 from occluded_grasp_agents.envs import WorkerEnv, curriculum_of, make_training_env, set_ranges
 from occluded_grasp_agents.evaluate import run_episodes, summarize
+from occluded_grasp_agents.exploration import ColoredNoisePolicy
 from occluded_grasp_agents.her import GEOMETRY_KEYS, make_replay_buffer, sample_minibatches
 from occluded_grasp_agents.io import read_json, write_json
 from occluded_grasp_agents.loggers import close_loggers, open_loggers
@@ -169,6 +171,18 @@ class Trainer:
         #: The actor the envs run: on CPU with MuJoCo; a copy of the learner's actor, refreshed
         #: before every batch, when the learner is on another device.
         self.collection_actor = self.actor if self.device.type == "cpu" else make_actor(self.spec)
+        #: What the collector runs: that actor, with colored sampling noise if asked for.
+        self.collection_policy: ProbabilisticActor | ColoredNoisePolicy = (
+            ColoredNoisePolicy(
+                self.collection_actor,
+                config.noise_beta,
+                config.num_envs,
+                self.spec.action_dim,
+                MAX_EPISODE_STEPS,
+            )
+            if config.noise_beta > 0
+            else self.collection_actor
+        )
         #: What evaluations and checkpoints run: an average of the actor over recent updates
         #: (steadier than the live actor, whose deterministic policy can swing between updates).
         self.averaged_actor = (
@@ -287,7 +301,7 @@ class Trainer:
         if self.collects_in_process:
             return Collector(
                 self.env,
-                self.collection_actor,
+                self.collection_policy,
                 frames_per_batch=self.batch_frames,
                 auto_register_policy_transforms=False,  # the policy is memoryless: no InitTracker
                 **common,
@@ -385,8 +399,11 @@ class Trainer:
                 if dead:
                     raise RuntimeError(", ".join(dead))
                 if self.collects_in_process or cfg.collector_mode == "sync" or not self._async_seeded:
-                    self.collector.set_seed(cfg.seed * 1_000_003 + p.batches * cfg.num_envs * cfg.collectors)
+                    seed = cfg.seed * 1_000_003 + p.batches * cfg.num_envs * cfg.collectors
+                    self.collector.set_seed(seed)
                     self._async_seeded = True
+                    if isinstance(self.collection_policy, ColoredNoisePolicy):
+                        self.collection_policy.new_episodes(seed)
                 batch = next(iterator)
         finally:
             torch.set_num_threads(threads)
