@@ -185,7 +185,8 @@ def bench(session: nox.Session) -> None:
     out = ROOT / "docs" / "experiments" / "data"
     bench = ROOT / "benchmarks"
     session.run("python", str(bench / "bench_env.py"), "--json", str(out / "bench-env.json"), env=ENV)
-    session.run("python", str(bench / "bench_vector.py"), "--json", str(out / "bench-vector.json"), env=ENV)
+    vector_json = str(out / "bench-vector.json")
+    session.run("python", str(bench / "bench_vector.py"), "--repeats", "5", "--json", vector_json, env=ENV)
     session.run("python", str(bench / "check_physics.py"), env=ENV)
     json_out = str(out / "bench-scaleout.json")
     session.run("python", str(bench / "bench_scaleout.py"), "--json", json_out, env=ENV)

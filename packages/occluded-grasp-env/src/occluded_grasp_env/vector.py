@@ -4,8 +4,8 @@
 "vector_entry_point")`` returns one (every registered id has it). Each world is a full
 ``OccludedGraspEnv`` with its own compiled model (so a batch may mix box sizes and occlusion
 types), physics parameters and random stream; the torque law runs batched over the worlds and
-MuJoCo on a thread pool (``vector_physics``). World i reset with seed s gives, action for action,
-the episode of a single env reset with seed s.
+MuJoCo's own batch steps them on its thread pool (``vector_physics``). World i reset with seed s
+gives, action for action, the episode of a single env reset with seed s.
 
 Reset: ``reset(seed=s)`` seeds world i with ``s + i`` (a list gives one seed per world);
 ``options={"reset_mask": mask}`` resets only the masked worlds. Autoreset (``autoreset_mode``,
