@@ -98,6 +98,39 @@ def test_each_world_is_a_single_env_with_its_seed_across_an_autoreset(
     assert all(np.isfinite(moved))
 
 
+def test_grasp_and_lift_is_batched_and_matches_each_single_env_with_staggered_episodes() -> None:
+    """World 1 starts three steps late, so worlds 0 and 2 lift together and world 1 alone."""
+    seeds = [4, 9, 2]
+    kwargs = {"lift_at_end": True}
+    vec = make_vec("OccludedGrasp-Ground-v1", 3, num_threads=2, autoreset_mode="disabled", **kwargs)
+    singles = [gymnasium.make("OccludedGrasp-Ground-v1", **kwargs) for _ in seeds]
+    obs, infos = vec.reset(seed=seeds)
+    for env, seed in zip(singles, seeds, strict=True):
+        env.reset(seed=seed)
+    lifted_at: dict[int, list[int]] = {}
+    for step in range(46):
+        if step == 3:  # world 1 starts again, unseeded: its stream goes on, as the single env's
+            obs, infos = vec.reset(options={"reset_mask": np.array([False, True, False])})
+            singles[1].reset()
+        actions = pushing_actions(obs, infos, step)
+        obs, _, terminated, truncated, infos = vec.step(actions)
+        ended = terminated | truncated
+        for i, env in enumerate(singles):
+            _, _, s_term, s_trunc, s_info = env.step(actions[i])
+            assert bool(ended[i]) == (s_term or s_trunc)
+            if ended[i]:
+                lifted_at.setdefault(step, []).append(i)
+                assert bool(infos["lift_success"][i]) == bool(s_info["lift_success"])
+                single_data = env.unwrapped.data  # type: ignore[attr-defined]
+                np.testing.assert_array_equal(vec.envs[i].data.qpos, single_data.qpos, err_msg=f"world {i}")
+                np.testing.assert_array_equal(vec.envs[i].data.qvel, single_data.qvel, err_msg=f"world {i}")
+        if ended.any():
+            obs, infos = vec.reset(options={"reset_mask": ended})
+            for i in np.flatnonzero(ended):
+                singles[i].reset()
+    assert lifted_at == {39: [0, 2], 42: [1]}
+
+
 def test_one_and_two_threads_give_the_same_worlds() -> None:
     results = []
     for threads in (1, 2):

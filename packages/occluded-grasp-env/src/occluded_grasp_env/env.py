@@ -26,7 +26,7 @@ from occluded_grasp_env.controllers import (
     OperationalSpaceController,
 )
 from occluded_grasp_env.goals import OCCLUSION_TYPES, OcclusionType, grasp_pose
-from occluded_grasp_env.grasp import LiftOutcome
+from occluded_grasp_env.grasp import LiftOutcome, box_lifted
 from occluded_grasp_env.grasp import grasp_and_lift as run_grasp_and_lift
 from occluded_grasp_env.observation import evaluate, observe, row
 from occluded_grasp_env.physics import PhysicsName, preset
@@ -445,10 +445,14 @@ class OccludedGraspEnv(GoalEnv):
         self.controller.set_action(act, self._episode["max_translation"], self._episode["max_rotation"])
 
     def _finish_step(
-        self, error: bool, computed: tuple[dict[str, FloatArray], float, dict[str, Any]] | None = None
+        self,
+        error: bool,
+        computed: tuple[dict[str, FloatArray], float, dict[str, Any]] | None = None,
+        lift: LiftOutcome | None = None,
     ) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
         """Observation, reward and info after the physics of one step (shared with the vector env,
-        which passes this world's observation, reward and info as ``computed``, batched)."""
+        which passes this world's observation, reward and info as ``computed``, and on the step
+        that ends with grasp-and-lift its outcome as ``lift``, both batched)."""
         assert self._last is not None, "_begin_step() checks that the env was reset"
         self._steps += 1
         if error:
@@ -459,7 +463,7 @@ class OccludedGraspEnv(GoalEnv):
         else:
             obs, reward, info = computed
         if self.lift_at_end and self._steps == self.horizon:
-            self._lift = self._grasp_and_lift()
+            self._lift = lift if lift is not None else self._grasp_and_lift()
             if self._lift.physics_error:
                 return self._failed_step(obs, reward, info)
         if self._lift is not None:
@@ -541,9 +545,18 @@ class OccludedGraspEnv(GoalEnv):
         return self._grasp_and_lift().lifted
 
     def _grasp_and_lift(self) -> LiftOutcome:
-        rest_z = self._episode["table_offset_z"] + 0.5 * self._object_size[2]
-        ticks = self.n_substeps // self._control_substeps
-        return run_grasp_and_lift(self.controller, self._simulate, ticks, rest_z)
+        return run_grasp_and_lift(self.controller, self._simulate, self.ticks_per_step, self._rest_z())
+
+    def _rest_z(self) -> float:
+        """The box's resting height in this episode."""
+        return float(self._episode["table_offset_z"] + 0.5 * self._object_size[2])
+
+    def _box_lifted(self) -> bool:
+        return box_lifted(self.data.xpos[self.ids.object_body, 2], self._rest_z())
+
+    def _lifts_this_step(self) -> bool:
+        """Whether the coming ``_finish_step`` ends the episode with grasp-and-lift."""
+        return self.lift_at_end and self._steps + 1 == self.horizon
 
     # --- observation, reward, info -----------------------------------------------------------
 

@@ -35,24 +35,42 @@ class LiftOutcome:
     physics_error: bool
 
 
+#: The lift's phases in env steps: close while holding, ramp the goal up, hold it there.
+LIFT_PHASE_STEPS: Final = (2, 3, 2)
+
+
+def begin_lift(controller: OperationalSpaceController) -> FloatArray:
+    """Close the fingers and hold the current pose; returns the grip-site position held."""
+    _, data, ids = controller.scene
+    data.ctrl[ids.finger_ctrl] = FINGER_CLOSED
+    controller.hold_current_pose()
+    return controller.goal_pos.copy()
+
+
+def lift_phases(
+    start: FloatArray, ticks_per_step: int
+) -> tuple[tuple[int, Callable[[int], FloatArray]], ...]:
+    """Per phase, its control periods and the goal position at each of them."""
+    hold, ramp, top = (steps * ticks_per_step for steps in LIFT_PHASE_STEPS)
+    return (
+        (hold, lambda t: start),
+        (ramp, lambda t: start + LIFT_OFFSET * min(1.0, (t + 1) / ramp)),
+        (top, lambda t: start + LIFT_OFFSET),
+    )
+
+
 def grasp_and_lift(
     controller: OperationalSpaceController, simulate: Simulate, ticks_per_step: int, rest_z: float
 ) -> LiftOutcome:
     """Close, lift and hold; ``ticks_per_step`` control periods last one 0.5 s env step, and
     ``rest_z`` is the box's resting height of this episode."""
     _, data, ids = controller.scene
-    data.ctrl[ids.finger_ctrl] = FINGER_CLOSED
-    controller.hold_current_pose()
-    start = controller.goal_pos.copy()
-    ramp = 3 * ticks_per_step
-    phases: tuple[tuple[int, Callable[[int], FloatArray]], ...] = (
-        (2 * ticks_per_step, lambda t: start),
-        (ramp, lambda t: start + LIFT_OFFSET * min(1.0, (t + 1) / ramp)),
-        (2 * ticks_per_step, lambda t: start + LIFT_OFFSET),
-    )
-    for count, goal_at in phases:
+    for count, goal_at in lift_phases(begin_lift(controller), ticks_per_step):
         if simulate(count, goal_at):
             return LiftOutcome(lifted=False, physics_error=True)
-    return LiftOutcome(
-        lifted=bool(data.xpos[ids.object_body, 2] - rest_z >= LIFT_HEIGHT), physics_error=False
-    )
+    return LiftOutcome(lifted=box_lifted(data.xpos[ids.object_body, 2], rest_z), physics_error=False)
+
+
+def box_lifted(box_z: float, rest_z: float) -> bool:
+    """Whether the box rose ``LIFT_HEIGHT`` above its resting height."""
+    return bool(box_z - rest_z >= LIFT_HEIGHT)

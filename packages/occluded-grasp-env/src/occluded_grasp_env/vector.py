@@ -155,8 +155,10 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
         infos: dict[str, Any] = {}
         finished: dict[int, tuple[ObsDict, dict[str, Any]]] = {}
         computed = self._observe_and_evaluate(errors)
+        lifting = [i for i, env in enumerate(self.envs) if not errors[i] and env._lifts_this_step()]
+        lifts = dict(zip(lifting, self.stepper.grasp_and_lift(self.envs, lifting), strict=True))
         for i, env in enumerate(self.envs):
-            obs, reward, terminated, truncated, info = env._finish_step(errors[i], computed[i])
+            obs, reward, terminated, truncated, info = env._finish_step(errors[i], computed[i], lifts.get(i))
             self._elapsed[i] += 1
             truncated = truncated or bool(self._elapsed[i] >= self.max_episode_steps)
             rewards[i], terminations[i], truncations[i] = reward, terminated, truncated

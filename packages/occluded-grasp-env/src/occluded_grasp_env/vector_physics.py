@@ -19,13 +19,14 @@ less than bitwise equality would break parity.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 from mujoco import batch as mujoco_batch
 
+from occluded_grasp_env.grasp import LIFT_PHASE_STEPS, LiftOutcome, begin_lift, lift_phases
 from occluded_grasp_env.scene import _contiguous
 
 if TYPE_CHECKING:
@@ -53,21 +54,56 @@ class WorldStepper:
     def step(self, envs: Sequence[OccludedGraspEnv]) -> list[bool]:
         """Simulate one env step of every env (their controllers hold the goals); per env,
         whether its physics blew up (then reset, as ``OccludedGraspEnv`` does)."""
-        first = envs[0]
+        return self.simulate(envs, envs[0].ticks_per_step)
+
+    def grasp_and_lift(self, envs: Sequence[OccludedGraspEnv], worlds: Sequence[int]) -> list[LiftOutcome]:
+        """``OccludedGraspEnv.grasp_and_lift`` for the worlds ``worlds`` of ``envs``, batched:
+        each phase of the lift is one batched simulation of the worlds still lifting."""
+        phases = {w: lift_phases(begin_lift(envs[w].controller), envs[w].ticks_per_step) for w in worlds}
+        failed: set[int] = set()
+        for k in range(len(LIFT_PHASE_STEPS)):
+            lifting = [w for w in worlds if w not in failed]
+            if not lifting:
+                break
+            count = phases[lifting[0]][k][0]
+            errors = self.simulate(envs, count, [phases[w][k][1] for w in lifting], only=lifting)
+            failed.update(w for w, error in zip(lifting, errors, strict=True) if error)
+        return [
+            LiftOutcome(lifted=False, physics_error=True)
+            if w in failed
+            else LiftOutcome(lifted=envs[w]._box_lifted(), physics_error=False)
+            for w in worlds
+        ]
+
+    def simulate(
+        self,
+        envs: Sequence[OccludedGraspEnv],
+        ticks: int,
+        goals: Sequence[Callable[[int], np.ndarray]] | None = None,
+        only: Sequence[int] | None = None,
+    ) -> list[bool]:
+        """``OccludedGraspEnv._simulate(ticks, goal_at)`` for the worlds ``only`` of ``envs`` (all
+        by default), with ``goals[k](tick)`` the goal position of the k-th of them at each tick
+        (default: their controllers' goals, held); per simulated world, whether it blew up."""
+        chosen = list(range(len(envs))) if only is None else list(only)
+        worlds = [envs[w] for w in chosen]
+        first = worlds[0]
         same = all(
             e.ticks_per_step == first.ticks_per_step
             and e.control_substeps == first.control_substeps
             and e.osc_kinematics == first.osc_kinematics
-            for e in envs
+            for e in worlds
         )
         if not same:
             raise ValueError("all worlds must share the physics preset, control rate and osc_kinematics")
-        if not all(env.controller.law == "impedance" for env in envs):
+        if goals is not None and len(goals) != len(worlds):
+            raise ValueError(f"{len(goals)} goal schedules for {len(worlds)} worlds")
+        if not all(env.controller.law == "impedance" for env in worlds):
             # The operational-space law (matrix inverses per world): each world's own loop.
-            return [env._simulate(env.ticks_per_step) for env in envs]
-        before = [env._warning_counts() for env in envs]
-        self._ticks_batched(envs)
-        return [env._blew_up(counts) for env, counts in zip(envs, before, strict=True)]
+            return [env._simulate(ticks, None if goals is None else goals[k]) for k, env in enumerate(worlds)]
+        before = [env._warning_counts() for env in worlds]
+        self._ticks_batched(envs, chosen, ticks, goals)
+        return [env._blew_up(counts) for env, counts in zip(worlds, before, strict=True)]
 
     def _batch_for(self, models: list[mujoco.MjModel]) -> mujoco_batch.Batch:
         """The batch, one persistent simulation per world, running on the worlds' own models
@@ -80,27 +116,37 @@ class WorldStepper:
         self._batch.set_models(models)
         return self._batch
 
-    def _ticks_batched(self, envs: Sequence[OccludedGraspEnv]) -> None:
-        models = [env.model for env in envs]
-        datas = [env.data for env in envs]
+    def _ticks_batched(
+        self,
+        envs: Sequence[OccludedGraspEnv],
+        chosen: list[int],
+        ticks: int,
+        goals: Sequence[Callable[[int], np.ndarray]] | None,
+    ) -> None:
         ids = envs[0].ids
         if any(env.ids.grip_site != ids.grip_site or env.ids.arm_dofs != ids.arm_dofs for env in envs):
             raise ValueError("all worlds must share the scene's layout")
         if any(not np.array_equal(env.ids.arm_ctrl, ids.arm_ctrl) for env in envs):
             raise ValueError("all worlds must share the scene's layout")
-        batch = self._batch_for(models)
-        for model, data, row in zip(models, datas, batch.state, strict=True):
-            mujoco.mj_getState(model, data, row, _STATE)
-        jacobian = _SiteJacobian(models[0], ids.grip_site, len(envs))
-        controllers = [env.controller for env in envs]
+        # Simulation i of the batch is world i; a subset steps through MuJoCo's ids (the rows
+        # of the bound arrays are then picked by index: copies, read once per update).
+        batch = self._batch_for([env.model for env in envs])
+        every = len(chosen) == len(envs)
+        rows: slice | np.ndarray = slice(None) if every else np.array(chosen)
+        sims = None if every else rows
+        worlds = [envs[w] for w in chosen]
+        for w, env in zip(chosen, worlds, strict=True):
+            mujoco.mj_getState(env.model, env.data, batch.state[w], _STATE)
+        jacobian = _SiteJacobian(envs[0].model, ids.grip_site, len(worlds))
+        controllers = [env.controller for env in worlds]
         law = _ImpedanceLaw(
             arm=ids.arm_dofs,
             goal_pos=np.stack([c.goal_pos for c in controllers]),
             goal_rot=np.stack([c.goal_rot for c in controllers]),
             kp=np.stack([c._kp for c in controllers]),
             kd=np.stack([c._kd for c in controllers]),
-            low=np.stack([env.ids.arm_ctrl_low for env in envs]),
-            high=np.stack([env.ids.arm_ctrl_high for env in envs]),
+            low=np.stack([env.ids.arm_ctrl_low for env in worlds]),
+            high=np.stack([env.ids.arm_ctrl_high for env in worlds]),
         )
         ctrl = batch.bind("ctrl")
         live = [batch.bind(name) for name in _LAW_INPUTS]
@@ -110,25 +156,31 @@ class WorldStepper:
         if envs[0].osc_kinematics == "current":
             # As OccludedGraspEnv._simulate: each update reads the kinematics of the state it
             # acts on (mj_step1's, here the batch's velocity stage, which its next step continues
-            # from), and the step ends with that stage at the final state, what the observation
-            # reads.
-            batch.forward(stage=_VEL)
-            source: Sequence[np.ndarray] = live
+            # from), and the simulation ends with that stage at the final state, what the
+            # observation reads.
+            batch.forward(ids=sims, stage=_VEL)
+            source: Sequence[np.ndarray] = [array[rows] for array in live]
             stage = _VEL
         else:
             # "previous" kinematics: the first update reads what the worlds' last mj_step left
             # (one substep behind), which only their own MjData hold; later ones the batch's.
-            source = [np.stack([getattr(d, name) for d in datas]) for name in _LAW_INPUTS]
+            source = [np.stack([getattr(env.data, name) for env in worlds]) for name in _LAW_INPUTS]
             stage = _NONE
-        for _ in range(envs[0].ticks_per_step):
+        for tick in range(ticks):
+            if goals is not None:
+                law.goal_pos = np.stack([goal_at(tick) for goal_at in goals])
             xpos, xmat, qvel, bias, cdof, subtree_com = source
             pos = xpos[:, site]
             jac = jacobian(pos, cdof, subtree_com)
-            ctrl[:, arm_ctrl] = law(pos, xmat[:, site].reshape(-1, 3, 3), qvel, bias, jac)
-            batch.step(nstep=substeps, stage=stage)
-            source = live  # bound once: live arrays the batch refreshes after every call
-        for sim, data in enumerate(datas):
-            batch.get_data(sim, data)
+            ctrl[rows, arm_ctrl] = law(pos, xmat[:, site].reshape(-1, 3, 3), qvel, bias, jac)
+            batch.step(ids=sims, nstep=substeps, stage=stage)
+            # Bound once: live arrays the batch refreshes after every call.
+            source = live if every else [array[rows] for array in live]
+        for w, env in zip(chosen, worlds, strict=True):
+            batch.get_data(w, env.data)
+        for controller, goal in zip(controllers, law.goal_pos, strict=True):
+            if goals is not None:  # as _simulate leaves it: the last tick's goal
+                controller.goal_pos = goal.copy()
 
 
 class _SiteJacobian:
