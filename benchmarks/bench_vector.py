@@ -10,7 +10,10 @@ For N worlds (default 16) on the fast preset, with contact-rich pushing actions:
   per torque update, one world at a time, one thread), from each world's recorded start state with
   the torques the controller applied at every update: the same physics as the run, without the
   controller, Python or observations. The replay must reproduce the run's final states bit for
-  bit, or the benchmark stops (a floor of other physics would be no floor).
+  bit, or the benchmark stops (a floor of other physics would be no floor);
+* the interleaved floor: the same replay one torque update of every world at a time, the order
+  a batched feedback loop has to step the worlds in (each world's data leaves the caches before
+  its next update), so the part of the gap to the floor that no batched loop can close.
 
 Each case runs ``--repeats`` times, interleaved; medians are reported.
 
@@ -122,24 +125,36 @@ def _state(model: mujoco.MjModel, data: mujoco.MjData, spec: int = _STATE) -> np
     return state
 
 
-def floor(worlds: list[World], substeps: int, ticks_per_step: int) -> float:
-    """Env steps per second of the bare physics of the recorded run, one thread."""
+def floor(worlds: list[World], substeps: int, ticks_per_step: int, num_envs: int, interleaved: bool) -> float:
+    """Env steps per second of the bare physics of the recorded run, one thread: each world
+    through its whole env step in turn, or (``interleaved``) every world one torque update at a
+    time, the order any batched feedback loop must step them in (worse for the caches)."""
     elapsed = 0.0
     updates = 0
-    for model, start, controls, final in worlds:
-        data = mujoco.MjData(model)
-        mujoco.mj_setState(model, data, start, _STATE)
-        for ctrl in controls:
-            data.ctrl[:] = ctrl
-            begin = time.perf_counter()
+    for first in range(0, len(worlds), num_envs):  # the worlds of one env step
+        group = worlds[first : first + num_envs]
+        datas = []
+        for model, start, _, _ in group:
+            datas.append(mujoco.MjData(model))
+            mujoco.mj_setState(model, datas[-1], start, _STATE)
+        ticks = len(group[0][2])
+        order = (
+            [(w, k) for k in range(ticks) for w in range(len(group))]
+            if interleaved
+            else [(w, k) for w in range(len(group)) for k in range(ticks)]
+        )
+        begin = time.perf_counter()
+        for w, k in order:
+            model, data = group[w][0], datas[w]
+            data.ctrl[:] = group[w][2][k]
             mujoco.mj_step(model, data, substeps)
-            elapsed += time.perf_counter() - begin
-        updates += len(controls)
-        replayed = _state(model, data, _CHECK)
-        if not np.array_equal(replayed, final):
-            raise RuntimeError(
-                "the replay did not reproduce the recorded run: the floor would be other physics"
-            )
+        elapsed += time.perf_counter() - begin
+        updates += sum(len(controls) for _, _, controls, _ in group)
+        for (model, _, _, final), data in zip(group, datas, strict=True):
+            if not np.array_equal(_state(model, data, _CHECK), final):
+                raise RuntimeError(
+                    "the replay did not reproduce the recorded run: the floor would be other physics"
+                )
     return updates / ticks_per_step / elapsed
 
 
@@ -169,11 +184,14 @@ def main() -> None:
             parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: must be >= 1")
     os.environ.setdefault("MUJOCO_GL", "egl")
     n, steps = args.num_envs, args.steps
-    samples: dict[str, list[float]] = {k: [] for k in ("batched_1", "batched_2", "sync", "async", "floor")}
+    cases = ("batched_1", "batched_2", "sync", "async", "floor", "floor_interleaved")
+    samples: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(args.repeats):
         worlds = record(n, steps)
         probe = batched(1, 1).envs[0]
-        samples["floor"].append(floor(worlds, probe.control_substeps, probe.ticks_per_step))
+        substeps, ticks = probe.control_substeps, probe.ticks_per_step
+        samples["floor"].append(floor(worlds, substeps, ticks, n, interleaved=False))
+        samples["floor_interleaved"].append(floor(worlds, substeps, ticks, n, interleaved=True))
         samples["batched_1"].append(run(batched(n, 1), steps, n))
         samples["batched_2"].append(run(batched(n, 2), steps, n))
         samples["sync"].append(run(gymnasium_vector(n, "sync"), steps, n))
@@ -181,6 +199,9 @@ def main() -> None:
     medians = {k: float(np.median(v)) for k, v in samples.items()}
     ratios = {
         "batched_1_over_floor": float(np.median(np.array(samples["batched_1"]) / np.array(samples["floor"]))),
+        "floor_interleaved_over_floor": float(
+            np.median(np.array(samples["floor_interleaved"]) / np.array(samples["floor"]))
+        ),
         "batched_2_over_batched_1": float(
             np.median(np.array(samples["batched_2"]) / np.array(samples["batched_1"]))
         ),
