@@ -40,7 +40,8 @@ _LAW_INPUTS = ("site_xpos", "site_xmat", "qvel", "qfrc_bias", "cdof", "subtree_c
 
 
 class WorldStepper:
-    """Runs the physics of one env step for a list of envs (the vector env's worlds)."""
+    """The physics of the vector env's worlds: env steps and grasp-and-lifts, batched; world i
+    is simulation i of one MuJoCo batch."""
 
     def __init__(self, num_threads: int) -> None:
         if not (isinstance(num_threads, int) and num_threads >= 1):
