@@ -1,0 +1,99 @@
+"""What a policy does with the box: tilt, shift and the final distance to the grasp, per episode.
+
+    python experiments/policy_probe.py RUN/best_policy [...] [--episodes 10] [--json FILE]
+
+Deterministic episodes on seeds 3,000,000 + i (apart from training, checkpoint choice and the
+reported evaluations), on the env id the policy names. Per policy: the mean over episodes of the
+box's largest tilt (the angle between its z axis and the world's), its final tilt, how far it
+moved (x, y, z, m), the final position and orientation errors of the grasp, and the success rate.
+A learner that has found the Ground task's tipping tips the box about 45-65 degrees against the
+wall; one that has not pushes it a few degrees or sideways.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+import occluded_grasp_env  # noqa: F401  (registers the ids)
+from occluded_grasp_agents.io import write_json
+from occluded_grasp_agents.policy import load_policy
+from occluded_grasp_env.env import MAX_EPISODE_STEPS
+
+SEED_BASE = 3_000_000
+
+
+def tilt_deg(quat: np.ndarray) -> float:
+    """Angle between the box's z axis and the world's (degrees), from its (w, x, y, z) quaternion."""
+    _, x, y, _ = quat
+    return float(np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))))
+
+
+def probe(policy_dir: Path, episodes: int) -> dict[str, Any]:
+    policy = load_policy(policy_dir)
+    env = gymnasium.make(policy.manifest["env_id"], **policy.manifest.get("env_kwargs", {}))
+    rows = []
+    for episode in range(episodes):
+        obs, info = env.reset(seed=SEED_BASE + episode)
+        start = np.asarray(info["object_pose"][:3]).copy()
+        tilts = []
+        for _ in range(MAX_EPISODE_STEPS):
+            obs, _, _, _, info = env.step(policy.act(obs))
+            tilts.append(tilt_deg(np.asarray(info["object_pose"][3:])))
+        rows.append(
+            {
+                "max_tilt_deg": max(tilts),
+                "final_tilt_deg": tilts[-1],
+                "shift_m": (np.asarray(info["object_pose"][:3]) - start).tolist(),
+                "pos_diff_cm": float(info["pos_diff_cm"]),
+                "rot_diff_deg": float(info["rot_diff_deg"]),
+                "success": bool(info["is_success"]),
+            }
+        )
+    env.close()
+    mean = {
+        key: float(np.mean([r[key] for r in rows]))
+        for key in ("max_tilt_deg", "final_tilt_deg", "pos_diff_cm", "rot_diff_deg", "success")
+    }
+    mean["shift_m"] = np.mean([r["shift_m"] for r in rows], axis=0).tolist()
+    return {"policy": str(policy_dir), "episodes": rows, "mean": mean}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("policies", nargs="+", type=Path, help="policy folders (policy/ or best_policy/)")
+    parser.add_argument("--episodes", type=int, default=10, help="episodes per policy (>= 1)")
+    parser.add_argument("--json", type=Path, help="also write the results here")
+    args = parser.parse_args()
+    if args.episodes < 1:
+        parser.error(f"--episodes {args.episodes}: must be >= 1")
+    results = [probe(path, args.episodes) for path in args.policies]
+    header = (
+        "policy",
+        "max tilt (°)",
+        "final tilt (°)",
+        "box shift x, y, z (cm)",
+        "grasp error (cm, °)",
+        "success",
+    )
+    print("| " + " | ".join(header) + " |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for result in results:
+        m = result["mean"]
+        shift = ", ".join(f"{100 * v:.1f}" for v in m["shift_m"])
+        print(
+            f"| {result['policy']} | {m['max_tilt_deg']:.0f} | {m['final_tilt_deg']:.0f} | {shift} | "
+            f"{m['pos_diff_cm']:.1f}, {m['rot_diff_deg']:.0f} | {100 * m['success']:.0f} % |"
+        )
+    if args.json:
+        write_json(args.json, {"seed_base": SEED_BASE, "results": results})
+
+
+if __name__ == "__main__":
+    main()
