@@ -132,7 +132,7 @@ class WorldStepper:
         # Simulation i of the batch is world i; a subset steps through MuJoCo's ids (the rows
         # of the bound arrays are then picked by index: copies, read once per update).
         batch = self._batch_for([env.model for env in envs])
-        every = len(chosen) == len(envs)
+        every = chosen == list(range(len(envs)))
         rows: slice | np.ndarray = slice(None) if every else np.array(chosen)
         sims = None if every else rows
         worlds = [envs[w] for w in chosen]
