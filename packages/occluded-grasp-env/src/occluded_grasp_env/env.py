@@ -454,6 +454,7 @@ class OccludedGraspEnv(GoalEnv):
         which passes this world's observation, reward and info as ``computed``, and on the step
         that ends with grasp-and-lift its outcome as ``lift``, both batched)."""
         assert self._last is not None, "_begin_step() checks that the env was reset"
+        lifts = self._lifts_this_step()
         self._steps += 1
         if error:
             return self._failed_step(*self._last)
@@ -462,7 +463,7 @@ class OccludedGraspEnv(GoalEnv):
             reward, info = self._evaluate(obs)
         else:
             obs, reward, info = computed
-        if self.lift_at_end and self._steps == self.horizon:
+        if lifts:
             self._lift = lift if lift is not None else self._grasp_and_lift()
             if self._lift.physics_error:
                 return self._failed_step(obs, reward, info)
