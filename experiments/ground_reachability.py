@@ -20,66 +20,16 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import Any
 
 import gymnasium
 import mujoco
 import numpy as np
 
 import occluded_grasp_env
-from occluded_grasp_env.controllers import orientation_error
 from occluded_grasp_env.env import INITIAL_JOINTS
-from occluded_grasp_env.goals import GRIP_SITE_OFFSET
-from occluded_grasp_env.rotations import FloatArray, compose_pose, quat_rotate
-
-IK_ITERATIONS = 800
-IK_DAMPING = 1e-3
-
-
-def leaning_box_pose(tilt: float, half: FloatArray, wall_x: float, floor_z: float) -> FloatArray:
-    """Box pose (pos, quat) tipped ``tilt`` rad about y, near edge up, far top edge on the wall."""
-    cx = wall_x - (half[0] * math.cos(tilt) + half[2] * math.sin(tilt))
-    cz = floor_z + half[0] * math.sin(tilt) + half[2] * math.cos(tilt)
-    return np.array([cx, 0.0, cz, math.cos(tilt / 2), 0.0, math.sin(tilt / 2), 0.0])
-
-
-def goal_grip_pose(box: FloatArray, goal: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """World grip-site position and rotation matrix of the goal hand pose on ``box``."""
-    hand_pos, hand_quat = compose_pose(box[:3], box[3:], goal[:3], goal[3:])
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, hand_quat)
-    site = hand_pos + GRIP_SITE_OFFSET * quat_rotate(hand_quat, (0.0, 0.0, 1.0))
-    return site, rot.reshape(3, 3)
-
-
-def clamped_ik(
-    model: mujoco.MjModel,
-    data: mujoco.MjData,
-    arm_qpos: np.ndarray,
-    arm_dofs: slice,
-    site_id: int,
-    target: tuple[FloatArray, FloatArray],
-    limits: tuple[FloatArray, FloatArray],
-) -> tuple[FloatArray, float, float]:
-    """Damped least squares from the start posture, joints clamped to ``limits`` each step.
-
-    Returns the joints and the remaining position (m) and rotation (rad) errors.
-    """
-    pos_goal, rot_goal = target
-    data.qpos[arm_qpos] = INITIAL_JOINTS
-    jac_pos, jac_rot = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-    error = np.zeros(6)
-    for _ in range(IK_ITERATIONS):
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        rot = data.site_xmat[site_id].reshape(3, 3)
-        error[:3] = pos_goal - data.site_xpos[site_id]
-        error[3:] = orientation_error(rot_goal, rot)  # the controller's own error, |e| = sin(angle)
-        mujoco.mj_jacSite(model, data, jac_pos, jac_rot, site_id)
-        jac = np.vstack((jac_pos, jac_rot))[:, arm_dofs]
-        step = jac.T @ np.linalg.solve(jac @ jac.T + IK_DAMPING * np.eye(6), error)
-        data.qpos[arm_qpos] = np.clip(data.qpos[arm_qpos] + 0.5 * step, *limits)
-    rot_err = math.asin(min(1.0, float(np.linalg.norm(error[3:]))))
-    return data.qpos[arm_qpos].copy(), float(np.linalg.norm(error[:3])), rot_err
+from occluded_grasp_env.goal_states import clamped_ik, goal_grip_pose, leaning_box_pose, place_goal_grasp
+from occluded_grasp_env.rotations import quat_rotate
 
 
 def main() -> None:
@@ -120,32 +70,14 @@ def main() -> None:
             )
     print(f"joint 6 limit: {ids.arm_joint_high[5]:.4f} rad; start posture {INITIAL_JOINTS[5]:.2f}")
     if args.settle is not None:
-        settle(env, scene, obs["desired_goal"], math.radians(args.settle), half, wall_x, floor_z)
+        settle(env, (obs, info), math.radians(args.settle))
     env.close()
 
 
-def settle(
-    env: gymnasium.Env,
-    scene: occluded_grasp_env.OccludedGraspEnv,
-    goal: FloatArray,
-    tilt: float,
-    half: FloatArray,
-    wall_x: float,
-    floor_z: float,
-) -> None:
+def settle(env: gymnasium.Env, reset: tuple[Any, Any], tilt: float) -> None:
     """Teleport arm and box into the goal grasp at ``tilt`` and report what the env says."""
-    model, data, ids = scene.model, scene.data, scene.ids
-    assert model is not None and data is not None and ids is not None
-    # 1 mm off the wall and floor, so the box starts free of contact and drops into place.
-    box = leaning_box_pose(tilt, half, wall_x - 0.001, floor_z + 0.001)
-    target = goal_grip_pose(box, goal)
-    limits = (ids.arm_joint_low + 0.1, ids.arm_joint_high - 0.1)
-    joints, _, _ = clamped_ik(model, data, ids.arm_qpos, ids.arm_dofs, ids.grip_site, target, limits)
-    data.qpos[ids.arm_qpos] = joints
-    data.qpos[ids.object_qpos : ids.object_qpos + 7] = box
-    data.qvel[:] = 0.0
-    mujoco.mj_forward(model, data)
-    scene.controller.hold_current_pose()
+    scene: occluded_grasp_env.OccludedGraspEnv = env.unwrapped  # type: ignore[assignment]
+    place_goal_grasp(scene, reset, tilt)
     for _ in range(5):
         _, _, _, _, info = env.step(np.zeros(env.action_space.shape))
     up = quat_rotate(info["object_pose"][3:], (0.0, 0.0, 1.0))

@@ -309,6 +309,19 @@ def test_start_state_curriculum_restarts_episodes_and_resumes_bit_for_bit(tmp_pa
     ).read_text() == restarted
 
 
+def test_goal_states_seed_the_curriculum_so_training_sees_successes(tmp_path: Path) -> None:
+    trainer = train(tmp_path / "run", total_steps=240, restart_prob=0.5, restart_goal_states=2)
+    assert trainer.config.restart_goal_states == 2
+    scalars = tmp_path / "run" / "logs" / "csv" / "scalars" / "train"
+    restarted = [float(line.split(",")[1]) for line in (scalars / "train_restarted.csv").read_text().split()]
+    assert 1.0 in restarted  # some episodes began from the seeded goal states (or from cells found from them)
+    state = trainer.curriculum.state_dict()  # type: ignore[union-attr]
+    goal = [c for c in state["cells"] if c["cell"] == [-1, 0]]
+    assert len(goal) == 1 and len(goal[0]["states"]) == 2
+    with pytest.raises(ValueError, match=r"restart_goal_states=2 must be >= 0 and needs restart_prob > 0"):
+        tiny_config(restart_goal_states=2).validate()
+
+
 def test_the_curriculum_needs_one_env_in_the_trainer_process() -> None:
     with pytest.raises(ValueError, match=r"restart_prob=0\.5 needs num_envs=1, got num_envs=2"):
         tiny_config(restart_prob=0.5, num_envs=2).validate()

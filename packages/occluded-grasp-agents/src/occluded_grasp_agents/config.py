@@ -119,6 +119,12 @@ class TrainConfig:
         1, "start-state cells: 2 cm bins of the box's shift from its start (1: tilt only, in 10° bins)"
     )
     restart_max_tilt_deg: float = _f(90.0, "start-state archive: leave out boxes tipped past this (°)")
+    restart_goal_states: int = _f(
+        0,
+        "seed the start-state archive with this many Ground states in which the goal grasp is "
+        "already held (box placed leaning on the wall, arm at the grasp by inverse kinematics, "
+        "settled by the physics; no actions given): a reverse curriculum; 0: none",
+    )
     num_envs: int = _f(
         1, "envs collecting together (> 1: the batched vector env, all worlds in this process)"
     )
@@ -230,6 +236,11 @@ class TrainConfig:
                 f"restart_prob={self.restart_prob}",
             ),
             (0.0 <= self.restart_prob < 1.0, f"restart_prob={self.restart_prob} must be in [0, 1)"),
+            (
+                self.restart_goal_states >= 0 and (self.restart_goal_states == 0 or self.restart_prob > 0),
+                f"restart_goal_states={self.restart_goal_states} must be >= 0 and needs restart_prob > 0 "
+                f"(got restart_prob={self.restart_prob})",
+            ),
             (self.restart_shift_bins >= 1, f"restart_shift_bins={self.restart_shift_bins} must be >= 1"),
             (
                 0.0 < self.restart_max_tilt_deg <= 180.0,

@@ -130,6 +130,7 @@ class Trainer:
                 "restart_prob": config.restart_prob,
                 "shift_bins": config.restart_shift_bins,
                 "max_tilt_deg": config.restart_max_tilt_deg,
+                "goal_states": config.restart_goal_states,
             }
             if config.restart_prob > 0
             else None

@@ -15,6 +15,12 @@ than the start cell, so rarely reached states are restarted from as often as com
 one of the cell's states. Each cell keeps at most ``per_cell`` states (reservoir sampling, so a
 cell's states are a uniform sample of its visits).
 
+``goal_states=N`` seeds the archive with N states in which the Ground grasp is already held
+(``goal_states.ground_goal_snapshots``: a box placed leaning on the wall, the arm at its goal
+grasp by inverse kinematics, settled by the env's physics; no actions are given). They form one
+more cell, ``GOAL_CELL``, so restarts begin at the solved state and spread backwards over the
+states the learner reaches from there, a reverse curriculum (Florensa et al. 2017).
+
 The defaults (tilt only, up to 90°) come from a screen on the Ground task: with shift cells and
 no tilt limit an early learner's archive filled with boxes shoved 10 cm away or flipped over
 (108 cells after 20k steps), and half the training episodes started from them.
@@ -31,12 +37,15 @@ import gymnasium
 import numpy as np
 
 from occluded_grasp_env.env import OccludedGraspEnv
+from occluded_grasp_env.goal_states import ground_goal_snapshots
 from occluded_grasp_env.rotations import FloatArray
 from occluded_grasp_env.snapshots import EpisodeSnapshot
 
 Cell = tuple[int, int]
 #: The cell of a box that lies as it started.
 START_CELL: Cell = (0, 0)
+#: The cell of the seeded goal states (no box pose maps to it).
+GOAL_CELL: Cell = (-1, 0)
 
 
 class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
@@ -58,9 +67,11 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
         shift_bin_m: float = 0.02,
         shift_bins: int = 1,
         max_tilt_deg: float = 90.0,
+        goal_states: int = 0,
     ) -> None:
         super().__init__(env)
-        if not isinstance(env.unwrapped, OccludedGraspEnv):
+        scene = env.unwrapped
+        if not isinstance(scene, OccludedGraspEnv):
             raise ValueError(
                 f"RestartFromVisited needs an occluded-grasp env, got {type(env.unwrapped).__name__}"
             )
@@ -75,6 +86,8 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
             )
         if not (0.0 < max_tilt_deg <= 180.0):
             raise ValueError(f"max_tilt_deg={max_tilt_deg!r} must be in (0, 180]")
+        if goal_states < 0:
+            raise ValueError(f"goal_states={goal_states!r} must be >= 0")
         self.restart_prob = float(restart_prob)
         self.per_cell = int(per_cell)
         self.tilt_bin = math.radians(tilt_bin_deg)
@@ -88,6 +101,9 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
         self.visits: dict[Cell, int] = {}
         self._rng = np.random.default_rng(0)
         self._origin = np.zeros(3)
+        if goal_states:
+            self.archive[GOAL_CELL] = ground_goal_snapshots(scene, goal_states)
+            self.visits[GOAL_CELL] = 0
 
     # --- cells -------------------------------------------------------------------------------
 

@@ -1,0 +1,148 @@
+"""States in which the Ground grasp is already held: the seeds of a reverse curriculum.
+
+Why: a Ground learner succeeds only after tipping the box past about 40° against the far wall
+and getting the lower finger under it, and most runs never once reach that, so they never see
+a success to learn from. Starting some training episodes from states near the solved one (the
+reverse curriculum of Florensa et al. 2017) puts successes in the replay buffer from the first
+episodes; the start-state archive (``curriculum.RestartFromVisited``) then spreads the restarts
+over the states the learner reaches from there.
+
+A goal state is made without any action sequence: the box is placed leaning on the far wall at a
+given tilt, the arm is put at the inverse-kinematics solution of the episode's goal grasp on it
+(joint limits and the controller's margin respected, from the start posture), and the env's own
+physics lets the box settle onto the lower finger for a few steps while the controller holds the
+hand. From 45° to 70° of placed tilt this ends in a success on ``-v1`` (the box settles about 6°
+lower). Evaluation never starts from these states.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Final
+
+import mujoco
+import numpy as np
+
+from occluded_grasp_env.controllers import orientation_error
+from occluded_grasp_env.env import INITIAL_JOINTS, OccludedGraspEnv
+from occluded_grasp_env.goals import GRIP_SITE_OFFSET
+from occluded_grasp_env.rotations import FloatArray, compose_pose, quat_rotate
+from occluded_grasp_env.snapshots import EpisodeSnapshot
+
+IK_ITERATIONS: Final = 800
+IK_DAMPING: Final = 1e-3
+#: Placed tilts whose settled grasp is a success (see the module docstring).
+GOAL_TILTS_DEG: Final = (45.0, 70.0)
+#: Env steps with zero action that let the placed box come to rest on the finger.
+SETTLE_STEPS: Final = 5
+#: Reset seeds of the episodes goal states are made in: disjoint from training (collector
+#: seeds), evaluation (1,000,000 + i, 2,000,000 + i) and the probes (3,000,000 + i).
+GOAL_STATE_SEED_BASE: Final = 4_000_000
+
+
+def leaning_box_pose(tilt: float, half: FloatArray, wall_x: float, floor_z: float) -> FloatArray:
+    """Box pose (pos, quat wxyz) tipped ``tilt`` rad about y, near edge up, far top edge on the wall."""
+    cx = wall_x - (half[0] * math.cos(tilt) + half[2] * math.sin(tilt))
+    cz = floor_z + half[0] * math.sin(tilt) + half[2] * math.cos(tilt)
+    return np.array([cx, 0.0, cz, math.cos(tilt / 2), 0.0, math.sin(tilt / 2), 0.0])
+
+
+def goal_grip_pose(box: FloatArray, goal: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """World grip-site position and rotation matrix of the goal hand pose ``goal`` on ``box``."""
+    hand_pos, hand_quat = compose_pose(box[:3], box[3:], goal[:3], goal[3:])
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, hand_quat)
+    site = hand_pos + GRIP_SITE_OFFSET * quat_rotate(hand_quat, (0.0, 0.0, 1.0))
+    return site, rot.reshape(3, 3)
+
+
+def clamped_ik(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    arm_qpos: np.ndarray,
+    arm_dofs: slice,
+    site_id: int,
+    target: tuple[FloatArray, FloatArray],
+    limits: tuple[FloatArray, FloatArray],
+) -> tuple[FloatArray, float, float]:
+    """Damped least squares from the start posture, the joints clamped to ``limits`` each step.
+
+    Kinematics only (``data`` is scratch). Returns the joints and the remaining position (m) and
+    rotation (rad) errors.
+    """
+    pos_goal, rot_goal = target
+    data.qpos[arm_qpos] = INITIAL_JOINTS
+    jac_pos, jac_rot = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    error = np.zeros(6)
+    for _ in range(IK_ITERATIONS):
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        rot = data.site_xmat[site_id].reshape(3, 3)
+        error[:3] = pos_goal - data.site_xpos[site_id]
+        error[3:] = orientation_error(rot_goal, rot)  # the controller's own error, |e| = sin(angle)
+        mujoco.mj_jacSite(model, data, jac_pos, jac_rot, site_id)
+        jac = np.vstack((jac_pos, jac_rot))[:, arm_dofs]
+        step = jac.T @ np.linalg.solve(jac @ jac.T + IK_DAMPING * np.eye(6), error)
+        data.qpos[arm_qpos] = np.clip(data.qpos[arm_qpos] + 0.5 * step, *limits)
+    rot_err = math.asin(min(1.0, float(np.linalg.norm(error[3:]))))
+    return data.qpos[arm_qpos].copy(), float(np.linalg.norm(error[:3])), rot_err
+
+
+def place_goal_grasp(
+    env: OccludedGraspEnv,
+    reset: tuple[dict[str, FloatArray], dict[str, Any]],
+    tilt: float,
+    *,
+    margin: float = 0.1,
+) -> None:
+    """Put the episode's box leaning on the wall at ``tilt`` rad and the arm at its goal grasp
+    (inverse kinematics within ``margin`` of the joint limits); the controller then holds the
+    hand where it is. ``reset`` is what the episode's ``reset()`` returned; it must be Ground's."""
+    if env.occlusion_type != "ground":
+        raise ValueError(f"goal grasps are placed on Ground episodes; this one is {env.occlusion_type!r}")
+    model, data, ids = env.model, env.data, env.ids
+    obs, info = reset
+    half = 0.5 * np.asarray(info["object_size"], dtype=np.float64)
+    # 1 mm off the wall and floor, so the box starts free of contact and drops into place.
+    box = leaning_box_pose(tilt, half, float(info["wall_x"]) - 0.001, float(info["floor_z"]) + 0.001)
+    target = goal_grip_pose(box, np.asarray(obs["desired_goal"], dtype=np.float64))
+    limits = (ids.arm_joint_low + margin, ids.arm_joint_high - margin)
+    scratch = mujoco.MjData(model)
+    joints, _, _ = clamped_ik(model, scratch, ids.arm_qpos, ids.arm_dofs, ids.grip_site, target, limits)
+    data.qpos[ids.arm_qpos] = joints
+    data.qpos[ids.object_qpos : ids.object_qpos + 7] = box
+    data.qvel[:] = 0.0
+    mujoco.mj_forward(model, data)
+    env.controller.hold_current_pose()
+
+
+def ground_goal_snapshots(env: OccludedGraspEnv, count: int) -> list[tuple[EpisodeSnapshot, FloatArray]]:
+    """``count`` settled goal-grasp states, the placed tilts spread evenly over ``GOAL_TILTS_DEG``,
+    each with the position the box began its episode at (as the start-state archive keeps them).
+
+    Each is made in a fresh Ground episode (reset seed ``GOAL_STATE_SEED_BASE + i``, so the
+    episode's drawn parameters vary as in training) and kept only if the env reports a success
+    after settling; raises ``ValueError`` if none does (e.g. a box or arm this does not fit).
+    The env is left mid-episode: reset it before use.
+    """
+    if count < 1:
+        raise ValueError(f"count={count!r} must be >= 1")
+    if "ground" not in env.occlusion_types:
+        raise ValueError(f"goal states need Ground episodes; this env has {list(env.occlusion_types)}")
+    low, high = GOAL_TILTS_DEG
+    tilts = np.linspace(low, high, count) if count > 1 else np.array([0.5 * (low + high)])
+    snapshots: list[tuple[EpisodeSnapshot, FloatArray]] = []
+    zero = np.zeros(env.action_space.shape)
+    for i, tilt in enumerate(tilts):
+        reset = env.reset(seed=GOAL_STATE_SEED_BASE + i, options={"occlusion_type": "ground"})
+        origin = np.array(reset[1]["object_pose"][:3], dtype=np.float64)
+        place_goal_grasp(env, reset, math.radians(float(tilt)))
+        for _ in range(SETTLE_STEPS):
+            _, _, _, _, info = env.step(zero)
+        if bool(info["is_success"]):
+            snapshots.append((env.snapshot(), origin))
+    if not snapshots:
+        raise ValueError(
+            f"none of the {count} goal grasps placed at {tilts.tolist()}° settled into a success"
+        )
+    return snapshots

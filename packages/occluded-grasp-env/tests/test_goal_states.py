@@ -1,0 +1,92 @@
+"""Goal states: the Ground grasp already held, made by inverse kinematics and settled by physics."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from env_helpers import make
+
+from occluded_grasp_env.curriculum import GOAL_CELL, RestartFromVisited, box_tilt
+from occluded_grasp_env.goal_states import (
+    GOAL_TILTS_DEG,
+    ground_goal_snapshots,
+    leaning_box_pose,
+    place_goal_grasp,
+)
+
+
+def test_a_leaning_box_touches_the_wall_and_the_floor_at_its_tilt() -> None:
+    half = np.array([0.075, 0.1, 0.025])
+    pose = leaning_box_pose(math.radians(50), half, wall_x=0.725, floor_z=0.065)
+    assert math.degrees(box_tilt(pose)) == pytest.approx(50.0)
+    corners = np.array([[sx, 0.0, sz] for sx in (-1, 1) for sz in (-1, 1)]) * half
+    world = np.array([pose[:3] + rotate_y(c, math.radians(50)) for c in corners])
+    assert world[:, 0].max() == pytest.approx(0.725)  # far top edge on the wall
+    assert world[:, 2].min() == pytest.approx(0.065)  # near bottom edge on the floor
+
+
+def rotate_y(v: np.ndarray, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * v[0] + s * v[2], v[1], -s * v[0] + c * v[2]])
+
+
+def test_goal_states_are_successes_and_a_restart_from_one_begins_in_success() -> None:
+    env = make("OccludedGrasp-Ground-v1")
+    states = ground_goal_snapshots(env.unwrapped, 3)  # type: ignore[arg-type]
+    assert len(states) == 3
+    tilts = []
+    for snapshot, origin in states:
+        assert snapshot.occlusion_type == "ground" and origin.shape == (3,)
+        _, info = env.reset(seed=7, options={"start_from": snapshot})
+        assert info["is_success"] and info["occlusion_penalty"] == 0.0
+        assert info["pos_diff_cm"] < 3.0 and info["rot_diff_deg"] < 10.0
+        tilts.append(math.degrees(box_tilt(info["object_pose"])))
+    # Placed at 45°, 57.5° and 70°, each settles onto the finger a few degrees lower.
+    assert tilts == sorted(tilts)
+    assert GOAL_TILTS_DEG[0] - 10 < tilts[0] < GOAL_TILTS_DEG[0]
+    assert GOAL_TILTS_DEG[1] - 10 < tilts[-1] < GOAL_TILTS_DEG[1]
+
+
+def test_goal_states_are_the_same_every_time() -> None:
+    first = ground_goal_snapshots(make("OccludedGrasp-Ground-v1").unwrapped, 2)  # type: ignore[arg-type]
+    again = ground_goal_snapshots(make("OccludedGrasp-Ground-v1").unwrapped, 2)  # type: ignore[arg-type]
+    for (a, _), (b, _) in zip(first, again, strict=True):
+        assert np.array_equal(a.physics, b.physics)
+
+
+def test_goal_states_need_ground_episodes() -> None:
+    with pytest.raises(ValueError, match=r"need Ground episodes; this env has \['side'\]"):
+        ground_goal_snapshots(make("OccludedGrasp-Side-v1").unwrapped, 2)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="count=0 must be >= 1"):
+        ground_goal_snapshots(make("OccludedGrasp-Ground-v1").unwrapped, 0)  # type: ignore[arg-type]
+    side = make("OccludedGrasp-Side-v1")
+    reset = side.reset(seed=0)
+    with pytest.raises(ValueError, match="placed on Ground episodes; this one is 'side'"):
+        place_goal_grasp(side.unwrapped, reset, 0.8)  # type: ignore[arg-type]
+
+
+def test_a_mixed_env_makes_its_goal_states_in_ground_episodes() -> None:
+    states = ground_goal_snapshots(make("OccludedGrasp-Mixed-v1").unwrapped, 1)  # type: ignore[arg-type]
+    assert [s.occlusion_type for s, _ in states] == ["ground"]
+
+
+def test_the_curriculum_seeds_its_archive_with_goal_states_and_restarts_from_them() -> None:
+    env = RestartFromVisited(make("OccludedGrasp-Ground-v1"), 0.5, goal_states=2)
+    assert list(env.archive) == [GOAL_CELL] and len(env.archive[GOAL_CELL]) == 2
+    starts = [env.reset(seed=s)[1] for s in range(20)]
+    restarted = [info for info in starts if info["restarted"]]
+    assert 3 <= len(restarted) <= 17  # Binomial(20, 0.5): outside this range has p < 0.003
+    assert all(info["is_success"] for info in restarted)  # the only cell is the goal's
+    assert not any(info["is_success"] for info in starts if not info["restarted"])
+    saved = json.loads(json.dumps(env.state_dict()))
+    other = RestartFromVisited(make("OccludedGrasp-Ground-v1"), 0.5)
+    other.load_state_dict(saved)
+    assert len(other.archive[GOAL_CELL]) == 2
+
+
+def test_negative_goal_states_are_refused() -> None:
+    with pytest.raises(ValueError, match="goal_states=-1 must be >= 0"):
+        RestartFromVisited(make("OccludedGrasp-Ground-v1"), 0.5, goal_states=-1)
