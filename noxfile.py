@@ -180,7 +180,7 @@ def demo(session: nox.Session) -> None:
 def bench(session: nox.Session) -> None:
     """Benchmarks (never in CI), written to docs/experiments/data: env throughput against the
     physics floor (single and batched), the physics checks, scale-out (collectors, Ray, sweeps),
-    and the training loop against bare updates and env steps."""
+    the CrossQ update's speed-ups, and the training loop against bare updates and env steps."""
     install_project(session, "ray", "rliable", "pandas<3")  # the scale-out sweeps need both
     out = ROOT / "docs" / "experiments" / "data"
     bench = ROOT / "benchmarks"
@@ -190,6 +190,8 @@ def bench(session: nox.Session) -> None:
     session.run("python", str(bench / "check_physics.py"), env=ENV)
     json_out = str(out / "bench-scaleout.json")
     session.run("python", str(bench / "bench_scaleout.py"), "--json", json_out, env=ENV)
+    json_out = str(out / "bench-crossq-update.json")
+    session.run("python", str(bench / "bench_crossq_update.py"), "--json", json_out, env=ENV)
     for threads in ("1", "2"):
         json_out = str(out / f"bench-agents-{threads}-threads.json")
         session.run(

@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass
 import torch
 from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
 from torch import nn
+from torch._C._functorch import is_batchedtensor
 from torchrl.data import Bounded
 from torchrl.modules import MLP, BatchRenorm1d, ProbabilisticActor, TanhNormal, ValueOperator
 
@@ -15,6 +16,33 @@ from torchrl.modules import MLP, BatchRenorm1d, ProbabilisticActor, TanhNormal, 
 OBSERVATION_KEYS = ("observation", "desired_goal")
 #: Training batches for which the critics' batch renormalisation is plain batch normalisation.
 BATCH_RENORM_WARMUP = 100_000
+
+
+class WarmupFusedBatchRenorm1d(BatchRenorm1d):
+    """TorchRL's ``BatchRenorm1d`` whose warm-up phase runs as one native batch-norm call.
+
+        Why by hand: during warm-up (``warmup_steps`` training batches, all of a 60k-step CrossQ
+        run here) the layer is plain batch normalisation with running statistics, and TorchRL
+        computes it from a dozen elementwise tensor ops plus a two-pass variance; on CPU that was a
+        quarter of a CrossQ update. ``nn.functional.batch_norm`` gives the same outputs, running statistics
+        and gradients up to float32 rounding, at about half the cost per layer. After warm-up, in
+        evaluation, in smooth mode and under ``torch.vmap`` (the critics evaluated together, where the
+    warm-up count cannot be read) it is TorchRL's own forward. Same parameters and buffers, so
+        checkpoints load into either class.
+    """
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if (
+            not self.training
+            or self.smooth
+            or is_batchedtensor(x)
+            or int(self.num_batches_tracked) >= self.warmup_steps
+        ):
+            return super().forward(x)  # type: ignore[no-any-return]
+        self.num_batches_tracked += 1
+        return nn.functional.batch_norm(
+            x, self.running_mean, self.running_var, self.weight, self.bias, True, self.momentum, self.eps
+        )
 
 
 @dataclass(frozen=True)
@@ -86,7 +114,7 @@ def make_critic(spec: NetworkSpec) -> ValueOperator:
     With ``critic_layer_norm`` each hidden layer is Linear → LayerNorm → ReLU: normalised
     features bound how far the critics can extrapolate, which keeps many updates per env step
     stable (RLPD). With ``critic_batch_renorm`` it is Linear → BatchRenorm1d → ReLU (TorchRL's
-    layer, its default momentum), as CrossQ needs: the loss pushes the transitions and their
+    layer with a fused warm-up, ``WarmupFusedBatchRenorm1d``; its default momentum), as CrossQ needs: the loss pushes the transitions and their
     successors through the critic as one batch, so both see the same statistics. The layers
     act as plain batch normalisation for their first ``BATCH_RENORM_WARMUP`` training batches,
     the CrossQ authors' 100k (TorchRL's default is 10k; with it the Ground critics diverged soon
@@ -100,7 +128,7 @@ def make_critic(spec: NetworkSpec) -> ValueOperator:
         }
     if spec.critic_batch_renorm:
         norm = {
-            "norm_class": BatchRenorm1d,
+            "norm_class": WarmupFusedBatchRenorm1d,
             "norm_kwargs": [
                 {"num_features": h, "warmup_steps": BATCH_RENORM_WARMUP} for h in spec.hidden_sizes
             ],

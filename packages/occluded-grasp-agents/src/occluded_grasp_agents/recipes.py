@@ -41,7 +41,8 @@ RECIPES: Final[dict[str, dict[str, Any]]] = {
     # CrossQ (Bhatt et al. 2024) as its authors run it, at this project's network size: one
     # update per env step, batch-renormalised critics without targets, the actor and temperature
     # every third update, Adam's beta1 0.5, learning rates 1e-3; the Ground recipe's entropy
-    # target. Under screening (docs/experiments), not a default.
+    # target; the critics looped, not vmapped (with the fused batch-norm warm-up, about 40 %
+    # less time per update on CPU). Under screening (docs/experiments), not a default.
     "crossq": {
         **_MEASURED,
         "algorithm": "crossq",
@@ -53,6 +54,7 @@ RECIPES: Final[dict[str, dict[str, Any]]] = {
         "alpha_lr": 1e-3,
         "target_entropy_per_dim": -0.5,
         "clamp_target_q": False,
+        "vmap_critics": False,
     },
 }
 #: Each task's recipe (by the env's ``occlusion`` setting). None is Side's box without the wall,
