@@ -114,8 +114,9 @@ def make_critic(spec: NetworkSpec) -> ValueOperator:
     With ``critic_layer_norm`` each hidden layer is Linear → LayerNorm → ReLU: normalised
     features bound how far the critics can extrapolate, which keeps many updates per env step
     stable (RLPD). With ``critic_batch_renorm`` it is Linear → BatchRenorm1d → ReLU (TorchRL's
-    layer with a fused warm-up, ``WarmupFusedBatchRenorm1d``; its default momentum), as CrossQ needs: the loss pushes the transitions and their
-    successors through the critic as one batch, so both see the same statistics. The layers
+    layer with a fused warm-up, ``WarmupFusedBatchRenorm1d``; its default momentum), as CrossQ
+    needs: the loss pushes the transitions and their successors through the critic as one
+    batch, so both see the same statistics. The layers
     act as plain batch normalisation for their first ``BATCH_RENORM_WARMUP`` training batches,
     the CrossQ authors' 100k (TorchRL's default is 10k; with it the Ground critics diverged soon
     after the switch, see the experiment journal).
