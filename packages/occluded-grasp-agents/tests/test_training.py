@@ -320,6 +320,10 @@ def test_goal_states_seed_the_curriculum_so_training_sees_successes(tmp_path: Pa
     assert len(goal) == 1 and len(goal[0]["states"]) == 2
     with pytest.raises(ValueError, match=r"restart_goal_states=2 must be >= 0 and needs restart_prob > 0"):
         tiny_config(restart_goal_states=2).validate()
+    with pytest.raises(
+        ValueError, match=r"restart_goal_share=0.5 must be in \[0, 1\] and needs restart_goal_states > 0"
+    ):
+        tiny_config(restart_prob=0.5, restart_goal_share=0.5).validate()
 
 
 def test_the_curriculum_needs_one_env_in_the_trainer_process() -> None:

@@ -87,6 +87,24 @@ def test_the_curriculum_seeds_its_archive_with_goal_states_and_restarts_from_the
     assert len(other.archive[GOAL_CELL]) == 2
 
 
+def test_a_goal_share_draws_the_goal_cell_for_that_fraction_of_restarts() -> None:
+    env = RestartFromVisited(make("OccludedGrasp-Ground-v1"), 0.9, goal_states=1, goal_share=0.25)
+    env.reset(seed=0)
+    for _ in range(12):  # push the box about: visited cells beside the goal's
+        env.step(np.array([0.6, 0.0, -0.4, 0.0, 0.3, 0.0]))
+    assert len(env.archive) > 1
+    goal_physics = env.archive[GOAL_CELL][0][0].physics
+    restarted = goal_starts = 0
+    for seed in range(200):
+        _, info = env.reset(seed=100 + seed)
+        restarted += bool(info["restarted"])
+        goal_starts += np.array_equal(env.unwrapped.snapshot().physics, goal_physics)  # type: ignore[attr-defined]
+    assert 160 <= restarted <= 200  # Binomial(200, 0.9)
+    assert 0.12 * restarted <= goal_starts <= 0.40 * restarted  # about a quarter of the restarts
+
+
 def test_negative_goal_states_are_refused() -> None:
     with pytest.raises(ValueError, match="goal_states=-1 must be >= 0"):
         RestartFromVisited(make("OccludedGrasp-Ground-v1"), 0.5, goal_states=-1)
+    with pytest.raises(ValueError, match=r"goal_share=0.5 must be in \(0, 1\] and needs goal_states > 0"):
+        RestartFromVisited(make("OccludedGrasp-Ground-v1"), 0.5, goal_share=0.5)

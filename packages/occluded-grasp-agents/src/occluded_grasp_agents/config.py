@@ -125,6 +125,11 @@ class TrainConfig:
         "already held (box placed leaning on the wall, arm at the grasp by inverse kinematics, "
         "settled by the physics; no actions given): a reverse curriculum; 0: none",
     )
+    restart_goal_share: float = _f(
+        0.0,
+        "fraction of the restarts drawn from the goal states (0: the goal states are one archive "
+        "cell among the visited ones, drawn as often as each)",
+    )
     num_envs: int = _f(
         1, "envs collecting together (> 1: the batched vector env, all worlds in this process)"
     )
@@ -240,6 +245,12 @@ class TrainConfig:
                 self.restart_goal_states >= 0 and (self.restart_goal_states == 0 or self.restart_prob > 0),
                 f"restart_goal_states={self.restart_goal_states} must be >= 0 and needs restart_prob > 0 "
                 f"(got restart_prob={self.restart_prob})",
+            ),
+            (
+                0.0 <= self.restart_goal_share <= 1.0
+                and (self.restart_goal_share == 0.0 or self.restart_goal_states > 0),
+                f"restart_goal_share={self.restart_goal_share} must be in [0, 1] and needs "
+                f"restart_goal_states > 0 (got {self.restart_goal_states})",
             ),
             (self.restart_shift_bins >= 1, f"restart_shift_bins={self.restart_shift_bins} must be >= 1"),
             (

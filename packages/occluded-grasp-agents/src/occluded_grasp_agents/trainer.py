@@ -131,6 +131,7 @@ class Trainer:
                 "shift_bins": config.restart_shift_bins,
                 "max_tilt_deg": config.restart_max_tilt_deg,
                 "goal_states": config.restart_goal_states,
+                "goal_share": config.restart_goal_share or None,
             }
             if config.restart_prob > 0
             else None

@@ -19,7 +19,9 @@ cell's states are a uniform sample of its visits).
 (``goal_states.ground_goal_snapshots``: a box placed leaning on the wall, the arm at its goal
 grasp by inverse kinematics, settled by the env's physics; no actions are given). They form one
 more cell, ``GOAL_CELL``, so restarts begin at the solved state and spread backwards over the
-states the learner reaches from there, a reverse curriculum (Florensa et al. 2017).
+states the learner reaches from there, a reverse curriculum (Florensa et al. 2017). By default
+the goal cell is drawn like any other; ``goal_share=S`` draws it for a fraction S of the
+restarts instead, however many cells the learner has visited.
 
 The defaults (tilt only, up to 90°) come from a screen on the Ground task: with shift cells and
 no tilt limit an early learner's archive filled with boxes shoved 10 cm away or flipped over
@@ -68,6 +70,7 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
         shift_bins: int = 1,
         max_tilt_deg: float = 90.0,
         goal_states: int = 0,
+        goal_share: float | None = None,
     ) -> None:
         super().__init__(env)
         scene = env.unwrapped
@@ -88,12 +91,15 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
             raise ValueError(f"max_tilt_deg={max_tilt_deg!r} must be in (0, 180]")
         if goal_states < 0:
             raise ValueError(f"goal_states={goal_states!r} must be >= 0")
+        if goal_share is not None and not (goal_states > 0 and 0.0 < goal_share <= 1.0):
+            raise ValueError(f"goal_share={goal_share!r} must be in (0, 1] and needs goal_states > 0")
         self.restart_prob = float(restart_prob)
         self.per_cell = int(per_cell)
         self.tilt_bin = math.radians(tilt_bin_deg)
         self.shift_bin = float(shift_bin_m)
         self.shift_bins = int(shift_bins)
         self.max_tilt = math.radians(max_tilt_deg)
+        self.goal_share = goal_share
         self.enabled = True
         self.restarted = False
         #: per cell: the archived snapshots, each with the box position its episode began at
@@ -163,6 +169,9 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
         if not self.archive or self._rng.random() >= self.restart_prob:
             return None
         cells = sorted(self.archive)
+        if self.goal_share is not None:
+            others = [c for c in cells if c != GOAL_CELL]
+            cells = [GOAL_CELL] if not others or self._rng.random() < self.goal_share else others
         entries = self.archive[cells[int(self._rng.integers(len(cells)))]]
         return entries[int(self._rng.integers(len(entries)))]
 
