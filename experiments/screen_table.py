@@ -5,12 +5,13 @@
 Columns: env steps logged, evaluations (success), first and count of successful training
 episodes that began at the task's start, best mean final reward of an evaluation, and, where
 the run used the start-state curriculum, the share of restarted training episodes (and how many
-of them succeeded). Assumes one training episode per logged batch (``--num-envs 1``).
+of them succeeded), and the wall minutes at the last evaluation (``history.json``). Assumes one training episode per logged batch (``--num-envs 1``).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 
@@ -22,6 +23,16 @@ def read_csv(run: Path, name: str) -> list[tuple[int, float]]:
             rows = [line.split(",") for line in path.read_text().split()]
             return [(int(step), float(value)) for step, value in rows]
     return []
+
+
+def wall_minutes(run: Path) -> str:
+    """Wall minutes at the run's last evaluation, or a dash without a history."""
+    path = run / "history.json"
+    if not path.is_file():
+        return "—"
+    history = json.loads(path.read_text())
+    evaluations = history.get("history", []) if isinstance(history, dict) else history
+    return f"{evaluations[-1]['wall_seconds'] / 60:.1f}" if evaluations else "—"
 
 
 def row(run: Path, label: str) -> str:
@@ -46,6 +57,7 @@ def row(run: Path, label: str) -> str:
         f"{sum(v for _, v in restarted) / len(restarted):.0%} ({restarted_successes} successful)"
         if restarted
         else "—",
+        wall_minutes(run),
     ]
     return "| " + " | ".join(cells) + " |"
 
@@ -58,9 +70,10 @@ def main() -> None:
     labels = dict(item.split("=", 1) for item in args.label)
     print(
         "| run | env steps | evaluations (success, every 4k) | first successful training episode "
-        "from the start | successful ones from the start | best eval final reward | restarted episodes |"
+        "from the start | successful ones from the start | best eval final reward | restarted episodes "
+        "| wall minutes |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for run in args.runs:
         print(row(run, labels.get(str(run), str(run))))
 
