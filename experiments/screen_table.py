@@ -5,7 +5,8 @@
 Columns: env steps logged, evaluations (success), first and count of successful training
 episodes that began at the task's start, best mean final reward of an evaluation, and, where
 the run used the start-state curriculum, the share of restarted training episodes (and how many
-of them succeeded), and the wall minutes at the last evaluation (``history.json``). Assumes one training episode per logged batch (``--num-envs 1``).
+of them succeeded), and the wall minutes at the last evaluation (``history.json``). Assumes
+one training episode per logged batch (``--num-envs 1``).
 """
 
 from __future__ import annotations
