@@ -5,8 +5,9 @@
 Columns: env steps logged, evaluations (success), first and count of successful training
 episodes that began at the task's start, best mean final reward of an evaluation, and, where
 the run used the start-state curriculum, the share of restarted training episodes (and how many
-of them succeeded), and the wall minutes at the last evaluation (``history.json``). Assumes
-one training episode per logged batch (``--num-envs 1``).
+of them succeeded; logs from before the per-episode flag are realigned, see ``row``), and the
+wall minutes at the last evaluation (``history.json``). Assumes one training episode per logged
+batch (``--num-envs 1``).
 """
 
 from __future__ import annotations
@@ -40,7 +41,16 @@ def row(run: Path, label: str) -> str:
     evals = read_csv(run, "eval/success_rate")
     rewards = read_csv(run, "eval/mean_final_reward")
     train = read_csv(run, "train/train_success")
-    restarted = read_csv(run, "train/train_restarted")
+    restarted = read_csv(run, "train/train_episode_restarted")
+    if not restarted:
+        # Logs written before the trainer logged each episode's own flag: ``train_restarted``
+        # of batch b is the flag of the episode that began after it, b + 1 (the collector had
+        # already reset the env). Shifted back; the first episode's flag is unknown (counted
+        # as a start from the task's start).
+        older = read_csv(run, "train/train_restarted")
+        restarted = [(step, 0.0) for step, _ in older[:1]] + [
+            (step, value) for (step, _), (_, value) in zip(older[1:], older[:-1], strict=True)
+        ]
     steps = max((s for s, _ in train), default=0)
     # With the curriculum, count the episodes that started from the task's start (one per batch).
     was_restarted = {s: v > 0 for s, v in restarted}

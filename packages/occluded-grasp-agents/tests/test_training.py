@@ -16,6 +16,7 @@ from safetensors.torch import load_file
 from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.adr import load_adr_config
 from occluded_grasp_agents.trainer import is_better
+from occluded_grasp_env.curriculum import GOAL_CELL
 
 
 @pytest.fixture(scope="module")
@@ -297,7 +298,9 @@ def test_start_state_curriculum_restarts_episodes_and_resumes_bit_for_bit(tmp_pa
     _curriculum_run(tmp_path / "split", 120, archive)
     resumed = _curriculum_run(tmp_path / "split", 240, None, resume=True)
     assert len(resumed.curriculum.archive) >= len(archive["cells"])  # restored, not empty
-    restarted = (tmp_path / "full" / "logs" / "csv" / "scalars" / "train" / "train_restarted.csv").read_text()
+    restarted = (
+        tmp_path / "full" / "logs" / "csv" / "scalars" / "train" / "train_episode_restarted.csv"
+    ).read_text()
     flags = [float(line.split(",")[1]) for line in restarted.split()]
     assert len(flags) == 6 and 0.0 in flags and 1.0 in flags  # one episode per batch, both kinds
     for name in ("actor.safetensors", "critic.safetensors"):
@@ -305,7 +308,7 @@ def test_start_state_curriculum_restarts_episodes_and_resumes_bit_for_bit(tmp_pa
         b = load_file(str(tmp_path / "split" / "policy" / name))
         assert all(torch.equal(a[k], b[k]) for k in a), f"{name} differs after resume"
     assert (
-        tmp_path / "split" / "logs" / "csv" / "scalars" / "train" / "train_restarted.csv"
+        tmp_path / "split" / "logs" / "csv" / "scalars" / "train" / "train_episode_restarted.csv"
     ).read_text() == restarted
 
 
@@ -313,7 +316,9 @@ def test_goal_states_seed_the_curriculum_so_training_sees_successes(tmp_path: Pa
     trainer = train(tmp_path / "run", total_steps=240, restart_prob=0.5, restart_goal_states=2)
     assert trainer.config.restart_goal_states == 2
     scalars = tmp_path / "run" / "logs" / "csv" / "scalars" / "train"
-    restarted = [float(line.split(",")[1]) for line in (scalars / "train_restarted.csv").read_text().split()]
+    restarted = [
+        float(line.split(",")[1]) for line in (scalars / "train_episode_restarted.csv").read_text().split()
+    ]
     assert 1.0 in restarted  # some episodes began from the seeded goal states (or from cells found from them)
     state = trainer.curriculum.state_dict()  # type: ignore[union-attr]
     goal = [c for c in state["cells"] if c["cell"] == [-1, 0]]
@@ -429,3 +434,23 @@ def test_crossq_refuses_the_sac_only_options(option: str) -> None:
         tiny_config(**settings).validate()
     with pytest.raises(ValueError, match=r"algorithm='td3'; allowed: \['sac', 'crossq'\]"):
         tiny_config(algorithm="td3").validate()
+
+
+def test_each_episode_carries_its_own_restart_flag() -> None:
+    from occluded_grasp_agents.envs import make_torchrl_env
+
+    restart = {"restart_prob": 0.5, "goal_states": 1, "goal_share": 1.0}
+    env = make_torchrl_env("OccludedGrasp-Ground-v1", {}, restart)
+    env.set_seed(3)
+    rollout = env.rollout(8 * 40, break_when_any_done=False)
+    goal = env.base_env._env.archive[GOAL_CELL][0][0]  # type: ignore[attr-defined]
+    plain = gymnasium.make("OccludedGrasp-Ground-v1")
+    goal_obs = torch.as_tensor(
+        plain.reset(options={"start_from": goal})[0]["observation"], dtype=torch.float32
+    )
+    starts = rollout[::40]
+    from_goal = [bool(torch.equal(o, goal_obs)) for o in starts["observation"]]
+    flags = rollout["next", "restarted"].reshape(8, 40)
+    assert all(bool((row == row[0]).all()) for row in flags)  # one flag per episode
+    assert [bool(row[0]) for row in flags] == from_goal  # restarts come from the goal state only
+    assert 0 < sum(from_goal) < 8

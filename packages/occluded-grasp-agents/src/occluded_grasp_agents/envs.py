@@ -35,8 +35,10 @@ def make_torchrl_env(
     base: GymWrapper
     if restart:
         base = GymWrapper(RestartFromVisited(gymnasium.make(env_id, **dict(env_kwargs)), **restart))
-    else:
-        base = GymEnv(env_id, **dict(env_kwargs))
+        # Per step, so each episode's own flag reaches the logs (the wrapper's attribute already
+        # describes the next episode once the collector has reset the env).
+        return _with_training_info(base, (), extra=("restarted",))
+    base = GymEnv(env_id, **dict(env_kwargs))
     return _with_training_info(base, ())
 
 
@@ -55,7 +57,10 @@ def make_vector_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any], num_envs
     return _with_training_info(GymWrapper(vector), (num_envs,))
 
 
-def _with_training_info(base: GymWrapper, batch: tuple[int, ...]) -> TransformedEnv:
+def _with_training_info(
+    base: GymWrapper, batch: tuple[int, ...], extra: tuple[str, ...] = ()
+) -> TransformedEnv:
+    """``extra``: boolean info entries to read besides ``TRAINING_INFO_KEYS``."""
     # Explicit specs: without them TorchRL infers shapes from a dummy rollout.
     specs = {
         "is_success": Unbounded(shape=batch, dtype=torch.bool),
@@ -63,8 +68,9 @@ def _with_training_info(base: GymWrapper, batch: tuple[int, ...]) -> Transformed
         "floor_z": Unbounded(shape=batch, dtype=torch.float64),
         "wall_x": Unbounded(shape=batch, dtype=torch.float64),
         "wall_penalty": Unbounded(shape=batch, dtype=torch.bool),
+        **{key: Unbounded(shape=batch, dtype=torch.bool) for key in extra},
     }
-    base.set_info_dict_reader(default_info_dict_reader(list(TRAINING_INFO_KEYS), spec=specs))
+    base.set_info_dict_reader(default_info_dict_reader([*TRAINING_INFO_KEYS, *extra], spec=specs))
     return TransformedEnv(base, DoubleToFloat())
 
 

@@ -440,7 +440,8 @@ class Trainer:
             "train_final_reward": float(episodes[:, -1]["next", "reward"].mean()),
         }
         if self.curriculum is not None:
-            out["train_restarted"] = float(self.curriculum.restarted)
+            # The episodes' own flags: the wrapper's describes the episode the collector began next.
+            out["train_episode_restarted"] = float(episodes[:, -1]["next", "restarted"].float().mean())
             out["train_archive_cells"] = float(len(self.curriculum.archive))
         if trial is not None and trial_score is not None and self.adr is not None:
             out[f"trial_{self.adr.boundaries[trial.boundary].name}"] = trial_score
