@@ -1,6 +1,7 @@
 """What a policy does with the box: tilt, shift and the final distance to the grasp, per episode.
 
     python experiments/policy_probe.py RUN/best_policy [...] [--episodes 10] [--json FILE]
+        [--from-goal-states]
 
 Deterministic episodes on seeds 3,000,000 + i (apart from training, checkpoint choice and the
 reported evaluations), on the env id the policy names. Per policy: the mean over episodes of the
@@ -23,6 +24,7 @@ import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.io import write_json
 from occluded_grasp_agents.policy import load_policy
 from occluded_grasp_env.env import MAX_EPISODE_STEPS
+from occluded_grasp_env.goal_states import ground_goal_snapshots
 
 SEED_BASE = 3_000_000
 
@@ -33,12 +35,14 @@ def tilt_deg(quat: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))))
 
 
-def probe(policy_dir: Path, episodes: int) -> dict[str, Any]:
+def probe(policy_dir: Path, episodes: int, from_goal_states: bool = False) -> dict[str, Any]:
     policy = load_policy(policy_dir)
     env = gymnasium.make(policy.manifest["env_id"], **policy.manifest.get("env_kwargs", {}))
+    starts = ground_goal_snapshots(env.unwrapped, episodes) if from_goal_states else []  # type: ignore[arg-type]
     rows = []
     for episode in range(episodes):
-        obs, info = env.reset(seed=SEED_BASE + episode)
+        options = {"start_from": starts[episode][0]} if starts else None
+        obs, info = env.reset(seed=SEED_BASE + episode, options=options)
         start = np.asarray(info["object_pose"][:3]).copy()
         tilts = []
         for _ in range(MAX_EPISODE_STEPS):
@@ -70,10 +74,16 @@ def main() -> None:
     parser.add_argument("policies", nargs="+", type=Path, help="policy folders (policy/ or best_policy/)")
     parser.add_argument("--episodes", type=int, default=10, help="episodes per policy (>= 1)")
     parser.add_argument("--json", type=Path, help="also write the results here")
+    parser.add_argument(
+        "--from-goal-states",
+        action="store_true",
+        help="start each episode from a settled goal grasp (occluded_grasp_env.goal_states, tilts "
+        "spread over 45-70 degrees) instead of the task's start: does the policy keep the grasp?",
+    )
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
-    results = [probe(path, args.episodes) for path in args.policies]
+    results = [probe(path, args.episodes, args.from_goal_states) for path in args.policies]
     header = (
         "policy",
         "max tilt (°)",

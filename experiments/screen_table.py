@@ -32,8 +32,7 @@ def wall_minutes(run: Path) -> str:
     path = run / "history.json"
     if not path.is_file():
         return "—"
-    history = json.loads(path.read_text())
-    evaluations = history.get("history", []) if isinstance(history, dict) else history
+    evaluations = json.loads(path.read_text())  # the trainer's list of evaluation rows
     return f"{evaluations[-1]['wall_seconds'] / 60:.1f}" if evaluations else "—"
 
 

@@ -321,7 +321,7 @@ def test_goal_states_seed_the_curriculum_so_training_sees_successes(tmp_path: Pa
     ]
     assert 1.0 in restarted  # some episodes began from the seeded goal states (or from cells found from them)
     state = trainer.curriculum.state_dict()  # type: ignore[union-attr]
-    goal = [c for c in state["cells"] if c["cell"] == [-1, 0]]
+    goal = [c for c in state["cells"] if c["cell"] == list(GOAL_CELL)]
     assert len(goal) == 1 and len(goal[0]["states"]) == 2
     with pytest.raises(ValueError, match=r"restart_goal_states=2 must be >= 0 and needs restart_prob > 0"):
         tiny_config(restart_goal_states=2).validate()

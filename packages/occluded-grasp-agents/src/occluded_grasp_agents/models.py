@@ -21,14 +21,14 @@ BATCH_RENORM_WARMUP = 100_000
 class WarmupFusedBatchRenorm1d(BatchRenorm1d):
     """TorchRL's ``BatchRenorm1d`` whose warm-up phase runs as one native batch-norm call.
 
-        Why by hand: during warm-up (``warmup_steps`` training batches, all of a 60k-step CrossQ
-        run here) the layer is plain batch normalisation with running statistics, and TorchRL
-        computes it from a dozen elementwise tensor ops plus a two-pass variance; on CPU that was a
-        quarter of a CrossQ update. ``nn.functional.batch_norm`` gives the same outputs, running statistics
-        and gradients up to float32 rounding, at about half the cost per layer. After warm-up, in
-        evaluation, in smooth mode and under ``torch.vmap`` (the critics evaluated together, where the
-    warm-up count cannot be read) it is TorchRL's own forward. Same parameters and buffers, so
-        checkpoints load into either class.
+    Why by hand: during warm-up (``warmup_steps`` training batches, all of a 60k-step CrossQ run
+    here) the layer is plain batch normalisation with running statistics, which TorchRL computes
+    from a dozen elementwise tensor ops plus a two-pass variance: 11 of a looped CrossQ update's
+    29 ms on CPU (``benchmarks/bench_crossq_update.py``). ``nn.functional.batch_norm`` gives the
+    same outputs, running statistics and gradients up to float32 rounding. After warm-up, in
+    evaluation, in smooth mode and under ``torch.vmap`` (the critics evaluated together, where
+    the warm-up count cannot be read) it is TorchRL's own forward. Same parameters and buffers,
+    so checkpoints load into either class.
     """
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
