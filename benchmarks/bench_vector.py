@@ -10,10 +10,7 @@ For N worlds (default 16) on the fast preset, with contact-rich pushing actions:
   per torque update, one world at a time, one thread), from each world's recorded start state with
   the torques the controller applied at every update: the same physics as the run, without the
   controller, Python or observations. The replay must reproduce the run's final states bit for
-  bit, or the benchmark stops (a floor of other physics would be no floor);
-* the interleaved floor: the same replay one torque update of every world at a time, the order
-  a batched feedback loop has to step the worlds in (each world's data leaves the caches before
-  its next update), so the part of the gap to the floor that no batched loop can close.
+  bit, or the benchmark stops (a floor of other physics would be no floor).
 
 Each case runs ``--repeats`` times, interleaved; medians are reported.
 
@@ -32,11 +29,11 @@ from unittest import mock
 import gymnasium
 import mujoco
 import numpy as np
-from mujoco import batch as mujoco_batch
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.io import write_json
 from occluded_grasp_agents.machine import describe_machine
+from occluded_grasp_env import control_loop
 from occluded_grasp_env.env import MAX_EPISODE_STEPS
 from occluded_grasp_env.scripted import move_towards
 from occluded_grasp_env.vector import OccludedGraspVectorEnv
@@ -59,6 +56,8 @@ def push_actions(obs: dict[str, np.ndarray], step: int, num_envs: int) -> np.nda
 def run(env: Any, steps: int, num_envs: int) -> float:
     """Env steps per second over ``steps`` vector steps (all worlds), timing ``step`` only."""
     obs, _ = env.reset(seed=0)
+    # Untimed: the first step loads the compiled control loop (in each of AsyncVectorEnv's processes).
+    obs, *_ = env.step(push_actions(obs, 0, num_envs))
     elapsed = 0.0
     for step in range(steps):
         actions = push_actions(obs, step, num_envs)
@@ -69,17 +68,30 @@ def run(env: Any, steps: int, num_envs: int) -> float:
     return steps * num_envs / elapsed
 
 
-def _recording_step(log: dict[int, list[np.ndarray]]) -> Any:
-    """Stands in for ``mujoco.batch.Batch.step`` while a run is recorded: every call (one
-    torque update of every world) logs each world's controls, then steps."""
-    real_step = mujoco_batch.Batch.step
+def _recording_loop(log: dict[int, list[np.ndarray]]) -> Any:
+    """Stands in for the env's compiled control loop while a run is recorded: every torque
+    update of a world logs that world's controls (keyed by its MjData), then the loop runs."""
+    real_loop = control_loop.run_impedance_ticks
 
-    def step(self: mujoco_batch.Batch, *args: Any, **kwargs: Any) -> None:
-        for sim, ctrl in enumerate(self.bind("ctrl")):
-            log.setdefault(sim, []).append(ctrl.copy())
-        real_step(self, *args, **kwargs)
+    def loop(
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        ids: Any,
+        controller: Any,
+        goals: np.ndarray,
+        substeps: int,
+        current: bool,
+        torque_log: np.ndarray | None = None,
+    ) -> None:
+        torques = np.empty((len(goals), len(ids.arm_ctrl)))
+        before = data.ctrl.copy()
+        real_loop(model, data, ids, controller, goals, substeps, current, torques)
+        for row in torques:
+            ctrl = before.copy()
+            ctrl[ids.arm_ctrl] = row
+            log.setdefault(id(data), []).append(ctrl)
 
-    return step
+    return loop
 
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -109,12 +121,12 @@ def record(num_envs: int, steps: int) -> list[World]:
             obs, _ = env.reset(seed=0 if step == 0 else None)
         log: dict[int, list[np.ndarray]] = {}
         starts = [_state(e.model, e.data) for e in vec.envs]
-        with mock.patch.object(mujoco_batch.Batch, "step", _recording_step(log)):
+        with mock.patch("occluded_grasp_env.env.run_impedance_ticks", _recording_loop(log)):
             obs, _, terminated, _, info = env.step(push_actions(obs, step, num_envs))
         if np.any(info.get("physics_error", False)) or np.any(terminated):
             raise RuntimeError(f"a world blew up or terminated at step {step}")
-        for sim, (e, start) in enumerate(zip(vec.envs, starts, strict=True)):
-            worlds.append((e.model, start, log[sim], _state(e.model, e.data, _CHECK)))
+        for e, start in zip(vec.envs, starts, strict=True):
+            worlds.append((e.model, start, log[id(e.data)], _state(e.model, e.data, _CHECK)))
     env.close()
     return worlds
 
@@ -125,10 +137,9 @@ def _state(model: mujoco.MjModel, data: mujoco.MjData, spec: int = _STATE) -> np
     return state
 
 
-def floor(worlds: list[World], substeps: int, ticks_per_step: int, num_envs: int, interleaved: bool) -> float:
-    """Env steps per second of the bare physics of the recorded run, one thread: each world
-    through its whole env step in turn, or (``interleaved``) every world one torque update at a
-    time, the order any batched feedback loop must step them in (worse for the caches)."""
+def floor(worlds: list[World], substeps: int, ticks_per_step: int, num_envs: int) -> float:
+    """Env steps per second of the bare physics of the recorded run, one thread, each world
+    through its whole env step in turn."""
     elapsed = 0.0
     updates = 0
     for first in range(0, len(worlds), num_envs):  # the worlds of one env step
@@ -137,17 +148,11 @@ def floor(worlds: list[World], substeps: int, ticks_per_step: int, num_envs: int
         for model, start, _, _ in group:
             datas.append(mujoco.MjData(model))
             mujoco.mj_setState(model, datas[-1], start, _STATE)
-        ticks = len(group[0][2])
-        order = (
-            [(w, k) for k in range(ticks) for w in range(len(group))]
-            if interleaved
-            else [(w, k) for w in range(len(group)) for k in range(ticks)]
-        )
         begin = time.perf_counter()
-        for w, k in order:
-            model, data = group[w][0], datas[w]
-            data.ctrl[:] = group[w][2][k]
-            mujoco.mj_step(model, data, substeps)
+        for (model, _, controls, _), data in zip(group, datas, strict=True):
+            for ctrl in controls:
+                data.ctrl[:] = ctrl
+                mujoco.mj_step(model, data, substeps)
         elapsed += time.perf_counter() - begin
         updates += sum(len(controls) for _, _, controls, _ in group)
         for (model, _, _, final), data in zip(group, datas, strict=True):
@@ -184,14 +189,13 @@ def main() -> None:
             parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: must be >= 1")
     os.environ.setdefault("MUJOCO_GL", "egl")
     n, steps = args.num_envs, args.steps
-    cases = ("batched_1", "batched_2", "sync", "async", "floor", "floor_interleaved")
+    cases = ("batched_1", "batched_2", "sync", "async", "floor")
     samples: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(args.repeats):
         worlds = record(n, steps)
         probe = batched(1, 1).envs[0]
         substeps, ticks = probe.control_substeps, probe.ticks_per_step
-        samples["floor"].append(floor(worlds, substeps, ticks, n, interleaved=False))
-        samples["floor_interleaved"].append(floor(worlds, substeps, ticks, n, interleaved=True))
+        samples["floor"].append(floor(worlds, substeps, ticks, n))
         samples["batched_1"].append(run(batched(n, 1), steps, n))
         samples["batched_2"].append(run(batched(n, 2), steps, n))
         samples["sync"].append(run(gymnasium_vector(n, "sync"), steps, n))
@@ -199,9 +203,6 @@ def main() -> None:
     medians = {k: float(np.median(v)) for k, v in samples.items()}
     ratios = {
         "batched_1_over_floor": float(np.median(np.array(samples["batched_1"]) / np.array(samples["floor"]))),
-        "floor_interleaved_over_floor": float(
-            np.median(np.array(samples["floor_interleaved"]) / np.array(samples["floor"]))
-        ),
         "batched_2_over_batched_1": float(
             np.median(np.array(samples["batched_2"]) / np.array(samples["batched_1"]))
         ),

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import sys
 import tempfile
 from pathlib import Path
@@ -144,8 +143,8 @@ def _compare(now: dict[str, Any], then: dict[str, Any], same_cpu: bool) -> None:
         return
     for key, value in then["floats"].items():
         assert np.allclose(now["floats"][key], value, rtol=1e-6, atol=1e-6), key
-    for value in np.ravel([list(v) if isinstance(v, list) else [v] for v in now["floats"].values()]):
-        assert math.isfinite(float(value))
+    for key, value in now["floats"].items():
+        assert np.all(np.isfinite(np.asarray(value, dtype=np.float64))), key
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

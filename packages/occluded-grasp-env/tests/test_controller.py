@@ -181,13 +181,21 @@ def test_each_version_registers_its_torque_law_timing(version: str, kinematics: 
 
 def _grip_site_lag(version: str, monkeypatch: pytest.MonkeyPatch) -> tuple[float, float]:
     """The largest distance, over one moving step, between the grip site the torque law read and
-    the one the state it acted on has; and the same for the observation after the step."""
+    the one the state it acted on has (in the Python loop, whose torques the compiled loop
+    reproduces: tests/test_control_loop.py); and the same for the observation after the step."""
     import mujoco
 
     env = make(f"OccludedGrasp-Ground-{version}", joint_noise=0.0)
-    obs, _ = env.reset(seed=0)
+    action = np.array([1.0, 0.0, -1.0, 0.0, 0.0, 0.0])  # a fast move: the lag shows
     u = env.unwrapped
     fresh = mujoco.MjData(u.model)
+    env.reset(seed=0)
+    obs, *_ = env.step(action)
+    mujoco.mj_copyData(fresh, u.model, u.data)
+    mujoco.mj_forward(u.model, fresh)
+    seen = float(np.linalg.norm(obs["observation"][:3] - fresh.xpos[u.ids.hand_body]))
+
+    env.reset(seed=0)
     lags: list[float] = []
     torques = u.controller.torques
 
@@ -200,10 +208,8 @@ def _grip_site_lag(version: str, monkeypatch: pytest.MonkeyPatch) -> tuple[float
         return torques()
 
     monkeypatch.setattr(u.controller, "torques", checked_torques)
-    obs, *_ = env.step(np.array([1.0, 0.0, -1.0, 0.0, 0.0, 0.0]))  # a fast move: the lag shows
-    mujoco.mj_copyData(fresh, u.model, u.data)
-    mujoco.mj_forward(u.model, fresh)
-    seen = float(np.linalg.norm(obs["observation"][:3] - fresh.xpos[u.ids.hand_body]))
+    u._begin_step(action)
+    u._simulate_in_python(u.ticks_per_step, None)
     return max(lags), seen
 
 

@@ -17,6 +17,7 @@ from gymnasium import spaces
 with contextlib.redirect_stderr(io.StringIO()):
     from gymnasium_robotics.core import GoalEnv
 
+from occluded_grasp_env.control_loop import run_impedance_ticks
 from occluded_grasp_env.controllers import (
     JOINT_LIMIT_MARGIN,
     ControllerName,
@@ -503,9 +504,28 @@ class OccludedGraspEnv(GoalEnv):
         return np.clip(act, -1.0, 1.0)
 
     def _simulate(self, ticks: int, goal_at: Callable[[int], FloatArray] | None = None) -> bool:
-        """Run ``ticks`` control periods; returns True if the physics blew up."""
-        model, data, ids = self.model, self.data, self.ids
+        """Run ``ticks`` control periods (the goal position ``goal_at(tick)``, else the
+        controller's, held); returns True if the physics blew up."""
         before = self._warning_counts()
+        if self.controller.law == "impedance":
+            if goal_at is None:
+                goals = np.tile(self.controller.goal_pos, (ticks, 1))
+            else:
+                goals = np.array([goal_at(t) for t in range(ticks)]).reshape(ticks, 3)
+            current = self.osc_kinematics == "current"
+            run_impedance_ticks(
+                self.model, self.data, self.ids, self.controller, goals, self._control_substeps, current
+            )
+            if ticks and goal_at is not None:  # as the loop below leaves it: the last tick's goal
+                self.controller.goal_pos = goals[-1].copy()
+        else:
+            self._simulate_in_python(ticks, goal_at)
+        return self._blew_up(before)
+
+    def _simulate_in_python(self, ticks: int, goal_at: Callable[[int], FloatArray] | None) -> None:
+        """The control loop of ``control_loop.run_impedance_ticks`` for any torque law, with
+        ``OperationalSpaceController.torques`` (the operational law runs here)."""
+        model, data, ids = self.model, self.data, self.ids
         current = self.osc_kinematics == "current"
         for tick in range(ticks):
             if goal_at is not None:
@@ -522,7 +542,6 @@ class OccludedGraspEnv(GoalEnv):
         if current:
             # What the observation, the reward and the next action's goal read: this state's.
             mujoco.mj_step1(model, data)
-        return self._blew_up(before)
 
     def _warning_counts(self) -> list[int]:
         return [self.data.warning[w].number for w in _WARNINGS]

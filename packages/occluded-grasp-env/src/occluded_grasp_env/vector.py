@@ -3,9 +3,10 @@
 ``gymnasium.make_vec("OccludedGrasp-Ground-v1", num_envs=16, vectorization_mode=
 "vector_entry_point")`` returns one (every registered id has it). Each world is a full
 ``OccludedGraspEnv`` with its own compiled model (so a batch may mix box sizes and occlusion
-types), physics parameters and random stream; the torque law runs batched over the worlds and
-MuJoCo's own batch steps them on its thread pool (``vector_physics``). World i reset with seed s
-gives, action for action, the episode of a single env reset with seed s.
+types), physics parameters and random stream. The physics of a step, each world's compiled
+control loop, runs on ``num_threads`` threads without the GIL (``vector_physics``); the
+observation, reward and info are batched in numpy over the worlds. World i reset with seed s
+gives, action for action, the episode of a single env reset with seed s, bit for bit.
 
 Reset: ``reset(seed=s)`` seeds world i with ``s + i`` (a list gives one seed per world);
 ``options={"reset_mask": mask}`` resets only the masked worlds. Autoreset (``autoreset_mode``,
@@ -16,10 +17,10 @@ step; its last observation and info are in ``infos["final_obs"]`` and ``infos["f
 truncate after ``max_episode_steps`` (the registered ids' 40) or at a physics blow-up of that
 world (``physics_error`` in its info).
 
-Batched: the torque law (``vector_physics``), the observation, the reward and the reward's info
-(``observation``, the functions the single env calls for its one world). World by world: the
-action's goal (``set_action``), grasp-and-lift (``lift_at_end``), resets and the
-operational-space law. Rendering is not supported.
+Batched in numpy: the observation, the reward and the reward's info (``observation``, the
+functions the single env calls for its one world). World by world: the action's goal
+(``set_action``), resets, and, on the thread pool, the physics and grasp-and-lift (each the
+single env's own code). Rendering is not supported.
 """
 
 from __future__ import annotations
@@ -146,9 +147,7 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
                 "reset them first (options={'reset_mask': ...})"
             )
         actions = self._check_actions(actions)
-        for env, action in zip(self.envs, actions, strict=True):
-            env._begin_step(action)
-        errors = self.stepper.step(self.envs)
+        errors = self.stepper.step(self.envs, actions)
         rewards = np.zeros(self.num_envs)
         terminations = np.zeros(self.num_envs, dtype=bool)
         truncations = np.zeros(self.num_envs, dtype=bool)
