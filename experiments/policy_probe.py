@@ -1,12 +1,14 @@
 """What a policy does with the box: tilt, shift and the final distance to the grasp, per episode.
 
     python experiments/policy_probe.py RUN/best_policy [...] [--episodes 10] [--json FILE]
-        [--from-goal-states]
+        [--from-goal-states] [--stochastic]
 
-Deterministic episodes on seeds 3,000,000 + i (apart from training, checkpoint choice and the
-reported evaluations), on the env id the policy names. Per policy: the mean over episodes of the
-box's largest tilt (the angle between its z axis and the world's), its final tilt, how far it
-moved (x, y, z, m), the final position and orientation errors of the grasp, and the success rate.
+Deterministic episodes (``--stochastic``: actions sampled from the policy's distribution, white
+noise, torch seeded with the episode's seed) on seeds 3,000,000 + i (apart from training,
+checkpoint choice and the reported evaluations), on the env id the policy names. Per policy:
+the mean over episodes of the box's largest tilt (the angle between its z axis and the
+world's), its final tilt, how far it moved (x, y, z, m), the final position and orientation
+errors of the grasp, and the success rate.
 A learner that has found the Ground task's tipping tips the box about 45-65 degrees against the
 wall; one that has not pushes it a few degrees or sideways.
 """
@@ -19,10 +21,12 @@ from typing import Any
 
 import gymnasium
 import numpy as np
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.io import write_json
-from occluded_grasp_agents.policy import load_policy
+from occluded_grasp_agents.policy import LoadedPolicy, load_policy
 from occluded_grasp_env.env import MAX_EPISODE_STEPS
 from occluded_grasp_env.goal_states import ground_goal_snapshots
 
@@ -35,7 +39,17 @@ def tilt_deg(quat: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))))
 
 
-def probe(policy_dir: Path, episodes: int, from_goal_states: bool = False) -> dict[str, Any]:
+def sampled_action(policy: LoadedPolicy, obs: dict[str, np.ndarray]) -> np.ndarray:
+    """An action drawn from the policy's tanh-Gaussian, as its training episodes drew them
+    (before any colored noise)."""
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        action: np.ndarray = policy.actor(policy._inputs(obs))["action"].numpy().astype(np.float64)
+    return action
+
+
+def probe(
+    policy_dir: Path, episodes: int, from_goal_states: bool = False, stochastic: bool = False
+) -> dict[str, Any]:
     policy = load_policy(policy_dir)
     env = gymnasium.make(policy.manifest["env_id"], **policy.manifest.get("env_kwargs", {}))
     starts = ground_goal_snapshots(env.unwrapped, episodes) if from_goal_states else []  # type: ignore[arg-type]
@@ -43,10 +57,12 @@ def probe(policy_dir: Path, episodes: int, from_goal_states: bool = False) -> di
     for episode in range(episodes):
         options = {"start_from": starts[episode][0]} if starts else None
         obs, info = env.reset(seed=SEED_BASE + episode, options=options)
+        torch.manual_seed(SEED_BASE + episode)
         start = np.asarray(info["object_pose"][:3]).copy()
         tilts = []
         for _ in range(MAX_EPISODE_STEPS):
-            obs, _, _, _, info = env.step(policy.act(obs))
+            action = sampled_action(policy, obs) if stochastic else policy.act(obs)
+            obs, _, _, _, info = env.step(action)
             tilts.append(tilt_deg(np.asarray(info["object_pose"][3:])))
         rows.append(
             {
@@ -64,7 +80,7 @@ def probe(policy_dir: Path, episodes: int, from_goal_states: bool = False) -> di
         for key in ("max_tilt_deg", "final_tilt_deg", "pos_diff_cm", "rot_diff_deg", "success")
     }
     mean["shift_m"] = np.mean([r["shift_m"] for r in rows], axis=0).tolist()
-    return {"policy": str(policy_dir), "episodes": rows, "mean": mean}
+    return {"policy": str(policy_dir), "stochastic": stochastic, "episodes": rows, "mean": mean}
 
 
 def main() -> None:
@@ -80,10 +96,15 @@ def main() -> None:
         help="start each episode from a settled goal grasp (occluded_grasp_env.goal_states, tilts "
         "spread over 45-70 degrees) instead of the task's start: does the policy keep the grasp?",
     )
+    parser.add_argument(
+        "--stochastic",
+        action="store_true",
+        help="sample the actions from the policy's distribution instead of taking its mean",
+    )
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
-    results = [probe(path, args.episodes, args.from_goal_states) for path in args.policies]
+    results = [probe(path, args.episodes, args.from_goal_states, args.stochastic) for path in args.policies]
     header = (
         "policy",
         "max tilt (°)",
