@@ -16,7 +16,7 @@ from safetensors.torch import load_file
 from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.adr import load_adr_config
 from occluded_grasp_agents.trainer import is_better
-from occluded_grasp_env.curriculum import GOAL_CELL
+from occluded_grasp_env.curriculum import GOAL_CELL, VectorRestartFromVisited
 
 
 @pytest.fixture(scope="module")
@@ -331,9 +331,22 @@ def test_goal_states_seed_the_curriculum_so_training_sees_successes(tmp_path: Pa
         tiny_config(restart_prob=0.5, restart_goal_share=0.5).validate()
 
 
-def test_the_curriculum_needs_one_env_in_the_trainer_process() -> None:
-    with pytest.raises(ValueError, match=r"restart_prob=0\.5 needs num_envs=1, got num_envs=2"):
-        tiny_config(restart_prob=0.5, num_envs=2).validate()
+def test_the_curriculum_runs_on_the_vector_env_and_resumes_bit_for_bit(tmp_path: Path) -> None:
+    settings = {"num_envs": 2, "restart_prob": 0.5, "restart_goal_states": 2, "restart_goal_share": 1.0}
+    full = train(tmp_path / "full", total_steps=240, **settings)
+    train(tmp_path / "split", total_steps=160, **settings)
+    resumed = train(tmp_path / "split", resume=True, total_steps=240, **settings)
+    assert isinstance(full.curriculum, VectorRestartFromVisited)
+    assert full.curriculum.state_dict() == resumed.curriculum.state_dict()  # type: ignore[union-attr]
+    scalars = tmp_path / "full" / "logs" / "csv" / "scalars" / "train"
+    flags = [
+        float(line.split(",")[1]) for line in (scalars / "train_episode_restarted.csv").read_text().split()
+    ]
+    assert any(flag > 0.0 for flag in flags)  # episodes began at the goal states
+    for name in ("actor.safetensors", "critic.safetensors"):
+        a = load_file(str(tmp_path / "full" / "policy" / name))
+        b = load_file(str(tmp_path / "split" / "policy" / name))
+        assert all(torch.equal(a[k], b[k]) for k in a), f"{name} differs after resume"
 
 
 def test_layer_norm_critics_train_and_load_with_their_checkpoint(tmp_path: Path) -> None:

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import math
+from typing import Any
 
+import gymnasium
 import numpy as np
 import pytest
 from env_helpers import make
 
-from occluded_grasp_env.curriculum import GOAL_CELL, RestartFromVisited, box_tilt
+from occluded_grasp_env.curriculum import GOAL_CELL, RestartFromVisited, VectorRestartFromVisited, box_tilt
 from occluded_grasp_env.goal_states import (
     GOAL_TILTS_DEG,
     ground_goal_snapshots,
@@ -108,3 +110,47 @@ def test_negative_goal_states_are_refused() -> None:
         RestartFromVisited(make("OccludedGrasp-Ground-v1"), 0.5, goal_states=-1)
     with pytest.raises(ValueError, match=r"goal_share=0.5 must be in \(0, 1\] and needs goal_states > 0"):
         RestartFromVisited(make("OccludedGrasp-Ground-v1"), 0.5, goal_share=0.5)
+
+
+def _vector(num_envs: int, **kwargs: Any) -> Any:
+    return gymnasium.make_vec(
+        "OccludedGrasp-Ground-v1",
+        num_envs=num_envs,
+        vectorization_mode="vector_entry_point",
+        num_threads=1,
+        **kwargs,
+    )
+
+
+def test_the_vector_curriculum_restarts_reset_worlds_from_one_archive() -> None:
+    env = VectorRestartFromVisited(_vector(4, autoreset_mode="disabled"), 0.5, goal_states=2, goal_share=1.0)
+    assert list(env.archive) == [GOAL_CELL]
+    _, info = env.reset(seed=0)
+    flags = [info["restarted"].copy()]
+    assert np.array_equal(info["is_success"], info["restarted"])  # restarted worlds begin in the grasp
+    for _ in range(3):
+        _, _, _, _, info = env.step(np.tile([0.6, 0.0, -0.4, 0.0, 0.3, 0.0], (4, 1)))
+        assert np.array_equal(info["restarted"], flags[0])  # an episode keeps its flag
+    assert len(env.archive) > 1  # the worlds' states (tipped boxes) joined the goal cell
+    mask = np.array([True, False, True, False])
+    for seed in range(1, 8):  # only the masked worlds draw new starts
+        _, info = env.reset(seed=seed, options={"reset_mask": mask})
+        assert np.array_equal(info["restarted"][~mask], flags[0][~mask])
+        flags.append(info["restarted"].copy())
+    drawn = np.array([f[mask] for f in flags[1:]]).ravel()
+    assert 0 < drawn.sum() < drawn.size  # Binomial(14, 0.5): both kinds (p of either missing < 1e-4)
+    saved = env.state_dict()
+    assert saved["cells"][0]["cell"] == list(GOAL_CELL)
+
+
+def test_the_vector_curriculum_needs_the_callers_resets() -> None:
+    with pytest.raises(ValueError, match="needs autoreset_mode=DISABLED, got SAME_STEP"):
+        VectorRestartFromVisited(_vector(2), 0.5)
+
+
+def test_per_world_starts_must_match_the_worlds() -> None:
+    env = _vector(2, autoreset_mode="disabled")
+    with pytest.raises(
+        ValueError, match=r"options\['start_from'\] has 3 entries, expected one per world \(2\)"
+    ):
+        env.reset(seed=0, options={"start_from": [None, None, None]})

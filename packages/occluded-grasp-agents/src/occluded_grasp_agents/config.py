@@ -257,10 +257,6 @@ class TrainConfig:
                 0.0 < self.restart_max_tilt_deg <= 180.0,
                 f"restart_max_tilt_deg={self.restart_max_tilt_deg} must be in (0, 180]",
             ),
-            (
-                self.restart_prob == 0.0 or self.num_envs == 1,
-                f"restart_prob={self.restart_prob} needs num_envs=1, got num_envs={self.num_envs}",
-            ),
             (self.eval_interval >= 0, f"eval_interval={self.eval_interval} must be >= 0"),
             (self.eval_episodes >= 1, f"eval_episodes={self.eval_episodes} must be >= 1"),
             (self.eval_seed_base >= 0, f"eval_seed_base={self.eval_seed_base} must be >= 0"),

@@ -13,7 +13,7 @@ from torchrl.envs import DoubleToFloat, EnvBase, GymEnv, GymWrapper, Transformed
 from torchrl.envs.libs.gym import default_info_dict_reader
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
-from occluded_grasp_env.curriculum import RestartFromVisited
+from occluded_grasp_env.curriculum import RestartFromVisited, VectorRestartFromVisited
 from occluded_grasp_env.reward import GEOMETRY_KEYS
 
 # TorchRL logs an INFO line per env about inferring info specs from a dummy rollout.
@@ -42,11 +42,14 @@ def make_torchrl_env(
     return _with_training_info(base, ())
 
 
-def make_vector_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any], num_envs: int) -> TransformedEnv:
+def make_vector_torchrl_env(
+    env_id: str, env_kwargs: Mapping[str, Any], num_envs: int, restart: Mapping[str, Any] | None = None
+) -> TransformedEnv:
     """The batched vector env (``OccludedGraspVectorEnv``) as one TorchRL env of batch size
     ``num_envs``, with the same keys as ``make_torchrl_env``. Its worlds do not reset
     themselves (``autoreset_mode="disabled"``, what TorchRL's wrapper prefers): the collector
-    resets the ended ones."""
+    resets the ended ones. ``restart`` wraps it in the start-state curriculum
+    (``VectorRestartFromVisited``: one archive for all worlds)."""
     vector = gymnasium.make_vec(
         env_id,
         num_envs=num_envs,
@@ -54,6 +57,9 @@ def make_vector_torchrl_env(env_id: str, env_kwargs: Mapping[str, Any], num_envs
         autoreset_mode="disabled",
         **dict(env_kwargs),
     )
+    if restart:
+        curriculum = VectorRestartFromVisited(vector, **restart)
+        return _with_training_info(GymWrapper(curriculum), (num_envs,), extra=("restarted",))
     return _with_training_info(GymWrapper(vector), (num_envs,))
 
 
@@ -77,15 +83,10 @@ def _with_training_info(
 def make_training_env(
     env_id: str, env_kwargs: Mapping[str, Any], num_envs: int, restart: Mapping[str, Any] | None = None
 ) -> EnvBase:
-    """One env, or ``num_envs`` worlds of the batched vector env; both in this process.
-
-    The start-state curriculum wraps a single env only (for now).
-    """
+    """One env, or ``num_envs`` worlds of the batched vector env; both in this process."""
     if num_envs == 1:
         return make_torchrl_env(env_id, env_kwargs, restart)
-    if restart:
-        raise ValueError(f"the start-state curriculum needs num_envs=1, got num_envs={num_envs}")
-    return make_vector_torchrl_env(env_id, env_kwargs, num_envs)
+    return make_vector_torchrl_env(env_id, env_kwargs, num_envs, restart)
 
 
 class WorkerEnv:
@@ -99,13 +100,13 @@ class WorkerEnv:
         return make_training_env(self.env_id, self.env_kwargs, self.num_envs)
 
 
-def curriculum_of(env: EnvBase) -> RestartFromVisited | None:
+def curriculum_of(env: EnvBase) -> RestartFromVisited | VectorRestartFromVisited | None:
     """The start-state curriculum inside a training env made here, if it has one."""
     base = env.base_env if isinstance(env, TransformedEnv) else env
     if not isinstance(base, GymWrapper):
         return None
     inner = base._env
-    return inner if isinstance(inner, RestartFromVisited) else None
+    return inner if isinstance(inner, (RestartFromVisited, VectorRestartFromVisited)) else None
 
 
 def set_ranges(env: EnvBase, ranges: Mapping[str, tuple[float, float]]) -> None:

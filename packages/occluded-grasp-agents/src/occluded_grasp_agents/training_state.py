@@ -30,7 +30,7 @@ from occluded_grasp_agents.io import (
     write_json,
     write_text,
 )
-from occluded_grasp_env.curriculum import RestartFromVisited
+from occluded_grasp_env.curriculum import RestartFromVisited, VectorRestartFromVisited
 
 STATE_DIR = "state"
 LOG_DIR = "logs"
@@ -71,7 +71,7 @@ class TrainingState:
     adr: ADR | None
     progress: Progress
     #: the start-state curriculum's archive (``--restart-prob``), if the run has one
-    curriculum: RestartFromVisited | None = None
+    curriculum: RestartFromVisited | VectorRestartFromVisited | None = None
     #: the averaged actor (``actor_ema``), if the run has one
     averaged_actor: AveragedModel | None = None
 

@@ -37,11 +37,13 @@ from typing import Any
 
 import gymnasium
 import numpy as np
+from gymnasium.vector import AutoresetMode
 
 from occluded_grasp_env.env import OccludedGraspEnv
 from occluded_grasp_env.goal_states import ground_goal_snapshots
 from occluded_grasp_env.rotations import FloatArray
 from occluded_grasp_env.snapshots import EpisodeSnapshot
+from occluded_grasp_env.vector import OccludedGraspVectorEnv
 
 Cell = tuple[int, int]
 #: The cell of a box that lies as it started.
@@ -50,18 +52,14 @@ START_CELL: Cell = (0, 0)
 GOAL_CELL: Cell = (-1, 0)
 
 
-class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
-    """Start a fraction ``restart_prob`` of episodes from archived states of earlier episodes.
-
-    ``info["restarted"]`` (reset and every step) says whether the episode began from a snapshot.
-    ``enabled = False`` pauses restarts (e.g. for curriculum trials that must start fresh);
-    recording goes on. ``state_dict()`` / ``load_state_dict()`` save and restore the archive and
-    the wrapper's random stream, so a resumed training run restarts from the same states.
-    """
+class StartStateArchive:
+    """The archive behind the start-state curriculum: states by cell, the choice of restarts,
+    and their random stream. One archive may collect the states of many worlds (the vector
+    env's curriculum, ``VectorRestartFromVisited``); see the module docstring for the cells."""
 
     def __init__(
         self,
-        env: gymnasium.Env[Any, Any],
+        scene: OccludedGraspEnv,
         restart_prob: float = 0.5,
         *,
         per_cell: int = 64,
@@ -72,12 +70,6 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
         goal_states: int = 0,
         goal_share: float | None = None,
     ) -> None:
-        super().__init__(env)
-        scene = env.unwrapped
-        if not isinstance(scene, OccludedGraspEnv):
-            raise ValueError(
-                f"RestartFromVisited needs an occluded-grasp env, got {type(env.unwrapped).__name__}"
-            )
         if not (0.0 <= restart_prob < 1.0):
             raise ValueError(f"restart_prob={restart_prob!r} must be in [0, 1)")
         if per_cell < 1:
@@ -100,18 +92,13 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
         self.shift_bins = int(shift_bins)
         self.max_tilt = math.radians(max_tilt_deg)
         self.goal_share = goal_share
-        self.enabled = True
-        self.restarted = False
         #: per cell: the archived snapshots, each with the box position its episode began at
         self.archive: dict[Cell, list[tuple[EpisodeSnapshot, FloatArray]]] = {}
         self.visits: dict[Cell, int] = {}
-        self._rng = np.random.default_rng(0)
-        self._origin = np.zeros(3)
+        self.rng = np.random.default_rng(0)
         if goal_states:
             self.archive[GOAL_CELL] = ground_goal_snapshots(scene, goal_states)
             self.visits[GOAL_CELL] = 0
-
-    # --- cells -------------------------------------------------------------------------------
 
     def cell(self, object_pose: FloatArray, origin: FloatArray) -> Cell | None:
         """The archive cell of a box pose (position, quaternion wxyz) whose episode began at
@@ -122,15 +109,101 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
         shift = float(np.linalg.norm(object_pose[:2] - origin[:2]))
         return int(tilt // self.tilt_bin), min(int(shift // self.shift_bin), self.shift_bins - 1)
 
-    # --- gymnasium -----------------------------------------------------------------------------
+    def record(self, env: OccludedGraspEnv, object_pose: FloatArray, origin: FloatArray) -> None:
+        """Archive ``env``'s current state (its box at ``object_pose``, its episode begun at
+        ``origin``), unless its cell is the start cell or none."""
+        cell = self.cell(object_pose, origin)
+        if cell is None or cell == START_CELL:
+            return
+        count = self.visits.get(cell, 0) + 1
+        self.visits[cell] = count
+        entries = self.archive.setdefault(cell, [])
+        if len(entries) < self.per_cell:
+            entries.append((env.snapshot(), origin.copy()))
+        else:
+            slot = int(self.rng.integers(count))
+            if slot < self.per_cell:
+                entries[slot] = (env.snapshot(), origin.copy())
+
+    def choose(self) -> tuple[EpisodeSnapshot, FloatArray] | None:
+        """A start for the next episode: an archived state and its origin, or None (the task's
+        start) with probability ``1 - restart_prob``."""
+        if not self.archive or self.rng.random() >= self.restart_prob:
+            return None
+        cells = sorted(self.archive)
+        if self.goal_share is not None:
+            others = [c for c in cells if c != GOAL_CELL]
+            cells = [GOAL_CELL] if not others or self.rng.random() < self.goal_share else others
+        entries = self.archive[cells[int(self.rng.integers(len(cells)))]]
+        return entries[int(self.rng.integers(len(entries)))]
+
+    def state_dict(self) -> dict[str, Any]:
+        """JSON-able: the archive, the visit counts and the random stream."""
+        return {
+            "rng": self.rng.bit_generator.state,
+            "cells": [
+                {
+                    "cell": list(cell),
+                    "visits": self.visits[cell],
+                    "states": [{"snapshot": s.to_json(), "origin": o.tolist()} for s, o in entries],
+                }
+                for cell, entries in sorted(self.archive.items())
+            ],
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.rng = np.random.default_rng()
+        self.rng.bit_generator.state = state["rng"]
+        self.archive, self.visits = {}, {}
+        for item in state["cells"]:
+            cell = (int(item["cell"][0]), int(item["cell"][1]))
+            self.visits[cell] = int(item["visits"])
+            self.archive[cell] = [
+                (EpisodeSnapshot.from_json(s["snapshot"]), np.asarray(s["origin"], dtype=np.float64))
+                for s in item["states"]
+            ]
+
+
+class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
+    """Start a fraction ``restart_prob`` of episodes from archived states of earlier episodes.
+
+    The keywords are ``StartStateArchive``'s. ``info["restarted"]`` (reset and every step) says
+    whether the episode began from a snapshot. ``enabled = False`` pauses restarts (e.g. for
+    curriculum trials that must start fresh); recording goes on. ``state_dict()`` /
+    ``load_state_dict()`` save and restore the archive and its random stream, so a resumed
+    training run restarts from the same states.
+    """
+
+    def __init__(self, env: gymnasium.Env[Any, Any], restart_prob: float = 0.5, **archive: Any) -> None:
+        super().__init__(env)
+        scene = env.unwrapped
+        if not isinstance(scene, OccludedGraspEnv):
+            raise ValueError(
+                f"RestartFromVisited needs an occluded-grasp env, got {type(env.unwrapped).__name__}"
+            )
+        self.states = StartStateArchive(scene, restart_prob, **archive)
+        self.enabled = True
+        self.restarted = False
+        self._origin = np.zeros(3)
+
+    @property
+    def archive(self) -> dict[Cell, list[tuple[EpisodeSnapshot, FloatArray]]]:
+        return self.states.archive
+
+    @property
+    def visits(self) -> dict[Cell, int]:
+        return self.states.visits
+
+    def cell(self, object_pose: FloatArray, origin: FloatArray) -> Cell | None:
+        return self.states.cell(object_pose, origin)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         if seed is not None:
             # Its own stream, fixed by the reset seed: the env's stream stays what it would be.
-            self._rng = np.random.default_rng((seed, 0x5EED))
-        start = self._choose_start() if self.enabled and not (options or {}).get("start_from") else None
+            self.states.rng = np.random.default_rng((seed, 0x5EED))
+        start = self.states.choose() if self.enabled and not (options or {}).get("start_from") else None
         if start is not None:
             snapshot, origin = start
             options = {**(options or {}), "start_from": snapshot}
@@ -143,65 +216,97 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
     def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         if not info.get("physics_error", False):
-            self._record(np.asarray(info["object_pose"], dtype=np.float64))
+            scene = self.env.unwrapped
+            assert isinstance(scene, OccludedGraspEnv)
+            self.states.record(scene, np.asarray(info["object_pose"], dtype=np.float64), self._origin)
         info["restarted"] = np.bool_(self.restarted)
         return obs, reward, terminated, truncated, info
 
-    # --- archive ---------------------------------------------------------------------------------
+    def state_dict(self) -> dict[str, Any]:
+        """JSON-able: the archive, the visit counts and the random stream."""
+        return self.states.state_dict()
 
-    def _record(self, object_pose: FloatArray) -> None:
-        cell = self.cell(object_pose, self._origin)
-        if cell is None or cell == START_CELL:
-            return
-        count = self.visits.get(cell, 0) + 1
-        self.visits[cell] = count
-        env = self.env.unwrapped
-        assert isinstance(env, OccludedGraspEnv)
-        entries = self.archive.setdefault(cell, [])
-        if len(entries) < self.per_cell:
-            entries.append((env.snapshot(), self._origin.copy()))
-        else:
-            slot = int(self._rng.integers(count))
-            if slot < self.per_cell:
-                entries[slot] = (env.snapshot(), self._origin.copy())
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.states.load_state_dict(state)
 
-    def _choose_start(self) -> tuple[EpisodeSnapshot, FloatArray] | None:
-        if not self.archive or self._rng.random() >= self.restart_prob:
-            return None
-        cells = sorted(self.archive)
-        if self.goal_share is not None:
-            others = [c for c in cells if c != GOAL_CELL]
-            cells = [GOAL_CELL] if not others or self._rng.random() < self.goal_share else others
-        entries = self.archive[cells[int(self._rng.integers(len(cells)))]]
-        return entries[int(self._rng.integers(len(entries)))]
 
-    # --- checkpoints --------------------------------------------------------------------------
+class VectorRestartFromVisited(gymnasium.vector.VectorWrapper):
+    """``RestartFromVisited`` for the batched vector env: one archive fed by every world's
+    states, and each world that a masked ``reset`` starts afresh restarting from it with
+    probability ``restart_prob``. The vector env must leave ended worlds to the caller
+    (``autoreset_mode="disabled"``, what TorchRL's wrapper uses): a world reset inside ``step``
+    could not be given its start. ``info["restarted"]`` holds each world's flag."""
+
+    def __init__(self, env: gymnasium.vector.VectorEnv, restart_prob: float = 0.5, **archive: Any) -> None:
+        super().__init__(env)
+        vector = env.unwrapped
+        if not isinstance(vector, OccludedGraspVectorEnv):
+            raise ValueError(
+                f"VectorRestartFromVisited needs the occluded-grasp vector env, got {type(vector).__name__}"
+            )
+        if vector.autoreset_mode != AutoresetMode.DISABLED:
+            raise ValueError(
+                f"VectorRestartFromVisited needs autoreset_mode=DISABLED, got {vector.autoreset_mode.name}"
+            )
+        self.worlds = vector.envs
+        self.states = StartStateArchive(self.worlds[0], restart_prob, **archive)
+        self.enabled = True
+        self.restarted = np.zeros(self.num_envs, dtype=bool)
+        self._origins = np.zeros((self.num_envs, 3))
+
+    @property
+    def archive(self) -> dict[Cell, list[tuple[EpisodeSnapshot, FloatArray]]]:
+        return self.states.archive
+
+    @property
+    def visits(self) -> dict[Cell, int]:
+        return self.states.visits
+
+    @property
+    def autoreset_mode(self) -> AutoresetMode:
+        """The vector env's (TorchRL's wrapper reads it)."""
+        return AutoresetMode.DISABLED
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        opts = dict(options or {})
+        mask = np.asarray(opts.get("reset_mask", np.ones(self.num_envs, dtype=bool)), dtype=bool)
+        if seed is not None:
+            seeds = [seed] if isinstance(seed, int) else [s for s in seed if s is not None]
+            self.states.rng = np.random.default_rng([*seeds, 0x5EED])
+        given = opts.get("start_from")
+        starts: list[tuple[EpisodeSnapshot, FloatArray] | None] = [None] * self.num_envs
+        if self.enabled and given is None:
+            for i in np.flatnonzero(mask):
+                starts[int(i)] = self.states.choose()
+            opts["start_from"] = [None if start is None else start[0] for start in starts]
+        obs, info = self.env.reset(seed=seed, options=opts)  # type: ignore[arg-type]  # a list: a seed per world
+        poses = np.asarray(info["object_pose"], dtype=np.float64)
+        for i in np.flatnonzero(mask):
+            start = starts[int(i)]
+            self.restarted[i] = start is not None or given is not None
+            self._origins[i] = poses[i, :3] if start is None else start[1]
+        return obs, self._flagged(info)
+
+    def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        obs, rewards, terminated, truncated, info = self.env.step(actions)
+        poses = np.asarray(info["object_pose"], dtype=np.float64)
+        errors = info.get("physics_error", np.zeros(self.num_envs, dtype=bool))
+        for i, world in enumerate(self.worlds):
+            if not errors[i]:
+                self.states.record(world, poses[i], self._origins[i])
+        return obs, rewards, terminated, truncated, self._flagged(info)
+
+    def _flagged(self, info: dict[str, Any]) -> dict[str, Any]:
+        return {**info, "restarted": self.restarted.copy(), "_restarted": np.ones(self.num_envs, dtype=bool)}
 
     def state_dict(self) -> dict[str, Any]:
         """JSON-able: the archive, the visit counts and the random stream."""
-        return {
-            "rng": self._rng.bit_generator.state,
-            "cells": [
-                {
-                    "cell": list(cell),
-                    "visits": self.visits[cell],
-                    "states": [{"snapshot": s.to_json(), "origin": o.tolist()} for s, o in entries],
-                }
-                for cell, entries in sorted(self.archive.items())
-            ],
-        }
+        return self.states.state_dict()
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self._rng = np.random.default_rng()
-        self._rng.bit_generator.state = state["rng"]
-        self.archive, self.visits = {}, {}
-        for item in state["cells"]:
-            cell = (int(item["cell"][0]), int(item["cell"][1]))
-            self.visits[cell] = int(item["visits"])
-            self.archive[cell] = [
-                (EpisodeSnapshot.from_json(s["snapshot"]), np.asarray(s["origin"], dtype=np.float64))
-                for s in item["states"]
-            ]
+        self.states.load_state_dict(state)
 
 
 def box_tilt(object_pose: FloatArray) -> float:

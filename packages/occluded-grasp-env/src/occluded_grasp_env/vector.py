@@ -116,15 +116,29 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
             raise ValueError(f"options['reset_mask'] has shape {mask.shape}, expected ({self.num_envs},)")
         if not np.all(self._started | mask):
             raise ValueError("reset_mask leaves worlds that were never reset: reset them all first")
+        starts = self._starts(opts.pop("start_from", None))
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask):
-            obs, info = self.envs[i].reset(seed=seeds[i], options=opts or None)
+            world_opts = opts if starts[i] is None else {**opts, "start_from": starts[i]}
+            obs, info = self.envs[i].reset(seed=seeds[i], options=world_opts or None)
             self._obs[i] = obs
             self._elapsed[i] = 0
             self._started[i] = True
             self._ended[i] = False
             infos = self._add_info(infos, info, int(i))
         return self._stack_obs(), infos
+
+    def _starts(self, start_from: Any) -> list[Any]:
+        """``options["start_from"]``: one snapshot for every reset world, or a list with one
+        entry per world (``None``: the task's start)."""
+        if not isinstance(start_from, (list, tuple)):
+            return [start_from] * self.num_envs
+        if len(start_from) != self.num_envs:
+            raise ValueError(
+                f"options['start_from'] has {len(start_from)} entries, "
+                f"expected one per world ({self.num_envs})"
+            )
+        return list(start_from)
 
     def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
         if seed is None:
