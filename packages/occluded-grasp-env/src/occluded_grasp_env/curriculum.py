@@ -164,7 +164,28 @@ class StartStateArchive:
             ]
 
 
-class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
+class _ArchiveAccess:
+    """What the trainer reads of either curriculum wrapper: its archive and checkpoint state."""
+
+    states: StartStateArchive
+
+    @property
+    def archive(self) -> dict[Cell, list[tuple[EpisodeSnapshot, FloatArray]]]:
+        return self.states.archive
+
+    @property
+    def visits(self) -> dict[Cell, int]:
+        return self.states.visits
+
+    def state_dict(self) -> dict[str, Any]:
+        """JSON-able: the archive, the visit counts and the random stream."""
+        return self.states.state_dict()
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.states.load_state_dict(state)
+
+
+class RestartFromVisited(_ArchiveAccess, gymnasium.Wrapper[Any, Any, Any, Any]):
     """Start a fraction ``restart_prob`` of episodes from archived states of earlier episodes.
 
     The keywords are ``StartStateArchive``'s. ``info["restarted"]`` (reset and every step) says
@@ -185,14 +206,6 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
         self.enabled = True
         self.restarted = False
         self._origin = np.zeros(3)
-
-    @property
-    def archive(self) -> dict[Cell, list[tuple[EpisodeSnapshot, FloatArray]]]:
-        return self.states.archive
-
-    @property
-    def visits(self) -> dict[Cell, int]:
-        return self.states.visits
 
     def cell(self, object_pose: FloatArray, origin: FloatArray) -> Cell | None:
         return self.states.cell(object_pose, origin)
@@ -222,15 +235,8 @@ class RestartFromVisited(gymnasium.Wrapper[Any, Any, Any, Any]):
         info["restarted"] = np.bool_(self.restarted)
         return obs, reward, terminated, truncated, info
 
-    def state_dict(self) -> dict[str, Any]:
-        """JSON-able: the archive, the visit counts and the random stream."""
-        return self.states.state_dict()
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.states.load_state_dict(state)
-
-
-class VectorRestartFromVisited(gymnasium.vector.VectorWrapper):
+class VectorRestartFromVisited(_ArchiveAccess, gymnasium.vector.VectorWrapper):
     """``RestartFromVisited`` for the batched vector env: one archive fed by every world's
     states, and each world that a masked ``reset`` starts afresh restarting from it with
     probability ``restart_prob``. The vector env must leave ended worlds to the caller
@@ -253,14 +259,6 @@ class VectorRestartFromVisited(gymnasium.vector.VectorWrapper):
         self.enabled = True
         self.restarted = np.zeros(self.num_envs, dtype=bool)
         self._origins = np.zeros((self.num_envs, 3))
-
-    @property
-    def archive(self) -> dict[Cell, list[tuple[EpisodeSnapshot, FloatArray]]]:
-        return self.states.archive
-
-    @property
-    def visits(self) -> dict[Cell, int]:
-        return self.states.visits
 
     @property
     def autoreset_mode(self) -> AutoresetMode:
@@ -300,13 +298,6 @@ class VectorRestartFromVisited(gymnasium.vector.VectorWrapper):
 
     def _flagged(self, info: dict[str, Any]) -> dict[str, Any]:
         return {**info, "restarted": self.restarted.copy(), "_restarted": np.ones(self.num_envs, dtype=bool)}
-
-    def state_dict(self) -> dict[str, Any]:
-        """JSON-able: the archive, the visit counts and the random stream."""
-        return self.states.state_dict()
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.states.load_state_dict(state)
 
 
 def box_tilt(object_pose: FloatArray) -> float:
