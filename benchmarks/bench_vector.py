@@ -6,6 +6,9 @@ For N worlds (default 16) on the fast preset, with contact-rich pushing actions:
   (..., vectorization_mode="vector_entry_point", num_threads=T)``);
 * ``sync`` and ``async``: Gymnasium's ``SyncVectorEnv`` and ``AsyncVectorEnv`` over N single envs
   (the async one in N worker processes);
+* ``processes, 2``: the one-thread batched env in two processes, half of the worlds each, started
+  together: what two cores give on the same work without sharing a process (the yardstick for
+  ``batched, 2 threads``);
 * the physics floor: the one-thread batched run replayed with plain ``mj_step`` (two substeps
   per torque update, one world at a time, one thread), from each world's recorded start state with
   the torques the controller applied at every update: the same physics as the run, without the
@@ -20,6 +23,7 @@ Each case runs ``--repeats`` times, interleaved; medians are reported.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import time
 from pathlib import Path
@@ -53,11 +57,14 @@ def push_actions(obs: dict[str, np.ndarray], step: int, num_envs: int) -> np.nda
     return actions
 
 
-def run(env: Any, steps: int, num_envs: int) -> float:
-    """Env steps per second over ``steps`` vector steps (all worlds), timing ``step`` only."""
-    obs, _ = env.reset(seed=0)
+def run(env: Any, steps: int, num_envs: int, seed: int = 0, start: Any = None) -> float:
+    """Env steps per second over ``steps`` vector steps (all worlds), timing ``step`` only.
+    ``start``: a barrier to wait at once warmed up (runs in other processes start together)."""
+    obs, _ = env.reset(seed=seed)
     # Untimed: the first step loads the compiled control loop (in each of AsyncVectorEnv's processes).
     obs, *_ = env.step(push_actions(obs, 0, num_envs))
+    if start is not None:
+        start.wait()
     elapsed = 0.0
     for step in range(steps):
         actions = push_actions(obs, step, num_envs)
@@ -171,6 +178,26 @@ def batched(num_envs: int, threads: int) -> OccludedGraspVectorEnv:
     return env
 
 
+def _half(num_envs: int, seed: int, steps: int, start: Any, rates: Any) -> None:
+    rates.put(run(batched(num_envs, 1), steps, num_envs, seed=seed, start=start))
+
+
+def two_processes(num_envs: int, steps: int) -> float:
+    """Env steps per second of two one-thread batched envs in two processes (worlds 0 … n/2 − 1
+    and n/2 … n − 1: the same worlds as one batched env of ``num_envs``), timed together."""
+    context = multiprocessing.get_context("spawn")
+    start, rates = context.Barrier(2), context.Queue()
+    half = num_envs // 2
+    halves = [(half, 0), (num_envs - half, half)]
+    workers = [context.Process(target=_half, args=(n, seed, steps, start, rates)) for n, seed in halves]
+    for worker in workers:
+        worker.start()
+    total = sum(rates.get() for _ in workers)
+    for worker in workers:
+        worker.join()
+    return float(total)
+
+
 def gymnasium_vector(num_envs: int, mode: str) -> Any:
     return gymnasium.make_vec(ENV_ID, num_envs=num_envs, vectorization_mode=mode)
 
@@ -179,7 +206,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--num-envs", type=int, default=16, help="worlds (>= 1)")
+    parser.add_argument("--num-envs", type=int, default=16, help="worlds (>= 2)")
     parser.add_argument("--steps", type=int, default=80, help="vector steps per case and repeat (>= 1)")
     parser.add_argument("--repeats", type=int, default=3, help="repeats per case (>= 1); medians are shown")
     parser.add_argument("--json", type=Path, help="also write the results here")
@@ -189,7 +216,9 @@ def main() -> None:
             parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: must be >= 1")
     os.environ.setdefault("MUJOCO_GL", "egl")
     n, steps = args.num_envs, args.steps
-    cases = ("batched_1", "batched_2", "sync", "async", "floor")
+    if n < 2:
+        parser.error(f"--num-envs {n}: must be >= 2 (two processes take half of the worlds each)")
+    cases = ("batched_1", "batched_2", "processes_2", "sync", "async", "floor")
     samples: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(args.repeats):
         worlds = record(n, steps)
@@ -198,6 +227,7 @@ def main() -> None:
         samples["floor"].append(floor(worlds, substeps, ticks, n))
         samples["batched_1"].append(run(batched(n, 1), steps, n))
         samples["batched_2"].append(run(batched(n, 2), steps, n))
+        samples["processes_2"].append(two_processes(n, steps))
         samples["sync"].append(run(gymnasium_vector(n, "sync"), steps, n))
         samples["async"].append(run(gymnasium_vector(n, "async"), steps, n))
     medians = {k: float(np.median(v)) for k, v in samples.items()}
@@ -205,6 +235,9 @@ def main() -> None:
         "batched_1_over_floor": float(np.median(np.array(samples["batched_1"]) / np.array(samples["floor"]))),
         "batched_2_over_batched_1": float(
             np.median(np.array(samples["batched_2"]) / np.array(samples["batched_1"]))
+        ),
+        "processes_2_over_batched_1": float(
+            np.median(np.array(samples["processes_2"]) / np.array(samples["batched_1"]))
         ),
         "batched_1_over_sync": medians["batched_1"] / medians["sync"],
         "batched_2_over_async": medians["batched_2"] / medians["async"],
