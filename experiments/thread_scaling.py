@@ -8,9 +8,11 @@ Runs ``benchmarks/bench_vector.py``'s pushing episodes (16 worlds, Ground -v1, f
 * ``2 threads, fixed halves, pinned``: the same, each thread pinned to its own core (Linux);
 * ``2 processes``: one one-thread vector env of half of the worlds in each of two processes.
 
-For the in-process cases it also prints how long a call of the compiled control loop takes from
-the calling thread's point of view: the loop itself plus the wait to take the GIL back after it.
-With one thread there is no wait, so the difference is time lost to the GIL hand-over.
+For the in-process cases it also prints how long a call of the compiled control loop takes, in
+wall time (the loop plus the wait to take the GIL back after it) and in the calling thread's CPU
+time (``time.thread_time``: the loop's own work, without the wait). Their difference is time lost
+to the GIL hand-over; a CPU time that grows with the thread count is the loop itself running
+slower.
 
     python experiments/thread_scaling.py [--repeats 4] [--steps 60]
 """
@@ -38,13 +40,13 @@ from bench_vector import ENV_ID, run, two_processes
 
 NUM_ENVS = 16
 _compiled_loop = control_loop._impedance_ticks
-_loop_seconds: list[float] = []
+_loop_seconds: list[tuple[float, float]] = []  # (wall, thread CPU) per call
 
 
 def _timed_loop(*args: Any) -> None:
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.thread_time()
     _compiled_loop(*args)
-    _loop_seconds.append(time.perf_counter() - start)
+    _loop_seconds.append((time.perf_counter() - start, time.thread_time() - cpu))
 
 
 def _fixed_halves(pin: bool) -> Callable[..., list[Any]]:
@@ -72,8 +74,11 @@ def _fixed_halves(pin: bool) -> Callable[..., list[Any]]:
     return map_halves
 
 
-def in_process(threads: int, steps: int, stepper_map: Callable[..., list[Any]] | None) -> tuple[float, float]:
-    """Env steps/s and the mean milliseconds per compiled-loop call (GIL wait included)."""
+Timing = tuple[float, float, float]  # env steps/s, ms per loop call (wall), ms (thread CPU)
+
+
+def in_process(threads: int, steps: int, stepper_map: Callable[..., list[Any]] | None) -> Timing:
+    """Env steps/s and the mean milliseconds per compiled-loop call, wall and thread CPU."""
     shipped = WorldStepper._map
     if stepper_map is not None:
         WorldStepper._map = stepper_map  # type: ignore[method-assign]
@@ -87,7 +92,8 @@ def in_process(threads: int, steps: int, stepper_map: Callable[..., list[Any]] |
         WorldStepper._map = shipped  # type: ignore[method-assign]
         if hasattr(os, "sched_setaffinity"):
             os.sched_setaffinity(0, range(os.cpu_count() or 1))
-    return rate, 1e3 * float(np.mean(_loop_seconds))
+    wall, cpu = 1e3 * np.mean(np.array(_loop_seconds), axis=0)
+    return rate, float(wall), float(cpu)
 
 
 def main() -> None:
@@ -101,22 +107,22 @@ def main() -> None:
         parser.error(f"--repeats {args.repeats}, --steps {args.steps}: both must be >= 1")
     os.environ.setdefault("MUJOCO_GL", "egl")
     control_loop._impedance_ticks = _timed_loop  # type: ignore[assignment]
-    cases: dict[str, Callable[[], tuple[float, float]]] = {
+    cases: dict[str, Callable[[], Timing]] = {
         "1 thread": lambda: in_process(1, args.steps, None),
         "2 threads": lambda: in_process(2, args.steps, None),
         "2 threads, fixed halves": lambda: in_process(2, args.steps, _fixed_halves(pin=False)),
-        "2 processes": lambda: (two_processes(NUM_ENVS, args.steps), float("nan")),
+        "2 processes": lambda: (two_processes(NUM_ENVS, args.steps), float("nan"), float("nan")),
     }
     if hasattr(os, "sched_setaffinity") and (os.cpu_count() or 1) >= 2:
         cases["2 threads, fixed halves, pinned"] = lambda: in_process(2, args.steps, _fixed_halves(pin=True))
     in_process(1, 1, None)  # loads the compiled loop, so that no case's timing includes it
     rates: dict[str, list[float]] = {name: [] for name in cases}
-    loop_ms: dict[str, list[float]] = {name: [] for name in cases}
+    loop_ms: dict[str, list[tuple[float, float]]] = {name: [] for name in cases}
     for repeat in range(args.repeats):
         for name, case in cases.items():
-            rate, ms = case()
+            rate, wall, cpu = case()
             rates[name].append(rate)
-            loop_ms[name].append(ms)
+            loop_ms[name].append((wall, cpu))
         one = rates["1 thread"][-1]
         ratios = ", ".join(f"{name} {r[-1] / one:.2f}x" for name, r in rates.items())
         print(f"repeat {repeat}: {ratios}", flush=True)
@@ -124,8 +130,8 @@ def main() -> None:
     print(f"{NUM_ENVS} worlds, {args.steps} vector steps, {args.repeats} repeats (medians over repeats)")
     for name in cases:
         ratio = float(np.median(np.array(rates[name]) / baseline))
-        ms = float(np.median(loop_ms[name]))
-        loop = "" if np.isnan(ms) else f", {ms:.2f} ms per compiled-loop call (GIL wait included)"
+        wall, cpu = np.median(np.array(loop_ms[name]), axis=0)
+        loop = "" if np.isnan(wall) else f", compiled loop {wall:.2f} ms per call ({cpu:.2f} ms thread CPU)"
         print(f"  {name:32s} {np.median(rates[name]):6.0f} env steps/s, {ratio:.2f}x one thread{loop}")
 
 
