@@ -68,7 +68,7 @@ TRAIN_FLAGS = (
     ("main", "flags"),
     [
         (train_main, TRAIN_FLAGS),
-        (eval_main, ("--goals", "--png", "--compare", "--lift")),
+        (eval_main, ("--goals", "--grid", "--png", "--compare", "--lift")),
         (plot_main, ("--out",)),
     ],
 )
@@ -181,18 +181,46 @@ def test_goal_sweep_evaluates_each_goal(tmp_path: Path, capsys: pytest.CaptureFi
     capsys.readouterr()
 
 
+def test_grid_evaluates_each_cell_and_marks_the_trained_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out, png = tmp_path / "grid.json", tmp_path / "grid.png"
+    command = ["ground", "--grid", "object_size_z=0.05,0.07", "--episodes", "1", "--lift"]
+    assert eval_main([*command, "--json", str(out), "--png", str(png), "--num-envs", "2"]) == 0
+    result = json.loads(out.read_text())
+    assert result["axes"] == ["object_size_z"]
+    assert result["trained_ranges"] == {"object_size_z": [0.05, 0.05]}  # the shipped box's 5 cm
+    cells = result["cells"]
+    assert [row["cell"] for row in cells] == [{"object_size_z": 0.05}, {"object_size_z": 0.07}]
+    assert [row["inside_trained"] for row in cells] == [True, False]
+    assert cells[1]["outside"]["object_size_z"] == pytest.approx(0.02)
+    # seed 1000000 succeeds on the trained box (see the goal sweep above) and lifts it
+    assert (cells[0]["success_rate"], cells[0]["lift_rate"]) == (1.0, 1.0)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "object_size_z 0.07: success" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
         (["ground", "--goals", "4.5"], "--goals [4.5]: each u must be in [0, 4]"),
         (["ground", "--goals", "1.5", "--compare", "a.json", "--labels", "one"], "--labels: 1 given, need 2"),
         (["ground", "--goals", "1.5", "--compare", "missing.json"], "missing.json: missing"),
-        (["ground", "--png", "x.png"], "give --goals too"),
+        (["ground", "--png", "x.png"], "give --goals (or --grid) too"),
+        (["ground", "--grid", "object_size_z=0.05", "--goals", "1.5"], "--grid runs one evaluation per cell"),
+        (
+            ["ground", "--grid", "box_height=0.05"],
+            "grid axis 'box_height' is not a randomization; allowed: [",
+        ),
+        (
+            ["ground", "--grid", "object_size_z=0.05", "--compare", "a.json"],
+            "belong to a goal sweep (--goals)",
+        ),
         (["ground", "--goals", "1.5", "--video", "x.mp4"], "a goal sweep (--goals) runs one per goal"),
         (["ground", "--episodes", "0"], "--episodes 0: must be >= 1"),
         (["ground", "--camera", "topview"], "invalid choice: 'topview'"),
         (["ground", "--num-envs", "0"], "--num-envs 0: must be >= 1"),
-        (["ground", "--num-envs", "4", "--video", "x.mp4"], "--num-envs > 1 is for a plain evaluation"),
+        (["ground", "--num-envs", "4", "--video", "x.mp4"], "--num-envs > 1 is for a plain or a --grid"),
     ],
 )
 def test_eval_rejects_bad_arguments(

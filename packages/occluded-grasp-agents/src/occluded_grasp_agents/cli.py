@@ -18,8 +18,9 @@ from occluded_grasp_agents.config import (
     explicit_fields,
     load_json,
 )
-from occluded_grasp_agents.evaluate import run_episodes, summarize
+from occluded_grasp_agents.evaluate import EVAL_SEED_BASE, run_episodes, summarize
 from occluded_grasp_agents.goal_sweep import check_goals, check_labels, plot_sweeps, sweep
+from occluded_grasp_agents.grid import Grid, evaluate_grid, plot_grid, trained_ranges
 from occluded_grasp_agents.io import read_json, write_json
 from occluded_grasp_agents.plot import plot_runs
 from occluded_grasp_agents.policy import LoadedPolicy, load_policy
@@ -109,7 +110,8 @@ def eval_main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="occluded-grasp-eval",
         description="Evaluate a policy checkpoint (folder) or pretrained policy (name) deterministically; "
-        "with --goals, once per goal grasp u (a goal sweep).",
+        "with --goals, once per goal grasp u (a goal sweep); with --grid, once per cell of a grid of "
+        "boxes and physics (the same episode seeds in every cell).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     parser.add_argument("policy", help="checkpoint folder or pretrained policy name")
@@ -135,30 +137,48 @@ def eval_main(argv: list[str] | None = None) -> int:
     sweep_options.add_argument(
         "--goals", type=float, nargs="+", metavar="U", help="evaluate at each goal grasp u in [0, 4] in turn"
     )
-    sweep_options.add_argument("--png", type=Path, help="plot the sweep's success against u here")
+    sweep_options.add_argument(
+        "--png", type=Path, help="plot the sweep's success against u (or the --grid's heatmap) here"
+    )
     sweep_options.add_argument(
         "--compare", type=Path, nargs="*", default=[], help="earlier --json sweeps to draw beside this one"
     )
     sweep_options.add_argument(
         "--labels", nargs="*", help="legend labels: this sweep's, then each --compare's"
     )
+    grid_options = parser.add_argument_group("grid of boxes and physics")
+    grid_options.add_argument(
+        "--grid",
+        nargs="+",
+        metavar="NAME=V1,V2",
+        help="evaluate in every combination of these randomization values, e.g. object_size_z=0.04,0.06 "
+        "table_friction=0.1,0.3 (names: occluded_grasp_env.Randomization); the heatmap (--png) shows the "
+        "first two axes, pooled over the rest",
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
+    if args.grid is not None and (args.goals is not None or args.video is not None):
+        parser.error("--grid runs one evaluation per cell: not with --goals or --video")
+    if args.grid is not None and (args.compare or args.labels):
+        parser.error("--compare and --labels belong to a goal sweep (--goals), not to --grid")
     if not isinstance(args.env_kwargs, dict):
         parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
-    if args.goals is None and (args.png or args.compare or args.labels):
-        parser.error("--png, --compare and --labels belong to a goal sweep: give --goals too")
+    if args.goals is None and args.grid is None and (args.png or args.compare or args.labels):
+        parser.error("--png, --compare and --labels belong to a goal sweep: give --goals (or --grid) too")
     if args.goals is not None and args.video is not None:
         parser.error("--video records one evaluation; a goal sweep (--goals) runs one per goal")
     if args.num_envs < 1:
         parser.error(f"--num-envs {args.num_envs}: must be >= 1")
     if args.num_envs > 1 and (args.video is not None or args.goals is not None):
         parser.error(
-            "--num-envs > 1 is for a plain evaluation (the vector env neither renders nor sweeps goals)"
+            "--num-envs > 1 is for a plain or a --grid evaluation (the vector env neither renders "
+            "nor sweeps goals)"
         )
     _environment()
     try:
+        if args.grid is not None:
+            return _grid(args)
         if args.goals is not None:
             return _goal_sweep(args)
         return _evaluate(args)
@@ -225,6 +245,41 @@ def _goal_sweep(args: argparse.Namespace) -> int:
         write_json(args.json, result)
     if args.png is not None:
         plot_sweeps([result, *earlier], labels, args.png)
+    return 0
+
+
+def _grid(args: argparse.Namespace) -> int:
+    grid = Grid.parse(args.grid)  # before loading anything: a bad axis fails at once
+    policy, env_id, kwargs = _policy_and_env(args)
+    adr = policy.manifest.get("train_config", {}).get("adr", "none")
+    # An ADR policy's final ranges are not in its manifest: say nothing rather than the wrong thing.
+    trained = trained_ranges(policy.env_id, policy.env_kwargs) if adr == "none" else None
+    rows = evaluate_grid(
+        policy.act,
+        env_id,
+        kwargs,
+        grid,
+        args.episodes,
+        trained=trained,
+        lift=args.lift,
+        num_envs=args.num_envs,
+        log=print,
+    )
+    result = {
+        "policy": str(args.policy),
+        "env_id": env_id,
+        "env_kwargs": kwargs,
+        "episodes_per_cell": args.episodes,
+        "first_seed": EVAL_SEED_BASE,
+        "lift": args.lift,
+        "axes": list(grid.names),
+        "trained_ranges": None if trained is None else {name: list(trained[name]) for name in grid.names},
+        "cells": rows,
+    }
+    if args.json is not None:
+        write_json(args.json, result)
+    if args.png is not None:
+        plot_grid(result, args.png, title=str(args.policy))
     return 0
 
 
