@@ -182,7 +182,7 @@ def plot_grid(result: Mapping[str, Any], path: Path, title: str = "") -> None:
     xs = sorted({key[0] for key in success})
     ys: list[float | None] = [None]
     if y is not None:
-        ys = [value for value in sorted({key[1] for key in success if key[1] is not None})]
+        ys = [*sorted({key[1] for key in success if key[1] is not None})]
     image = np.array([[100 * success[(xv, yv)].rate for xv in xs] for yv in ys])
     inside = {
         (row["cell"][x], row["cell"][y] if y is not None else None)
