@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import pytest
 
+from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.cli import eval_main, plot_main, train_main
 
 TINY_ARGS = [
@@ -200,6 +203,26 @@ def test_grid_evaluates_each_cell_and_marks_the_trained_one(
     assert "object_size_z 0.07: success" in capsys.readouterr().out
 
 
+def test_grid_records_the_grasp_envelope_in_the_checkpoint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = tmp_path / "ground"
+    shutil.copytree(resources.files("occluded_grasp_agents") / "pretrained" / "ground", folder)  # type: ignore[arg-type]
+    command = [str(folder), "--grid", "object_size_z=0.05,0.07", "--episodes", "1", "--record-envelope"]
+    assert eval_main(command) == 0
+    assert "recorded the grasp envelope" in capsys.readouterr().out
+    envelope = load_policy(folder).envelope  # the weights' hashes still check out
+    assert envelope is not None
+    assert envelope.axes == ("object_size_z",)
+    assert envelope.fixed == {"object_size_x": 0.15, "object_size_y": 0.2}
+    assert envelope.cells[(0.05,)] == (1.0, 1)  # seed 1000000 succeeds on the trained box
+    assert envelope.judge((0.15, 0.2, 0.05)).inside
+    assert not envelope.judge((0.15, 0.25, 0.05)).inside  # a length it was never measured at
+    with pytest.raises(SystemExit):
+        eval_main([str(folder), "--grid", "table_friction=0.1", "--episodes", "1", "--record-envelope"])
+    assert "a grasp envelope is measured over box extents only" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
@@ -217,6 +240,15 @@ def test_grid_evaluates_each_cell_and_marks_the_trained_one(
             "belong to a goal sweep (--goals)",
         ),
         (["ground", "--goals", "1.5", "--video", "x.mp4"], "a goal sweep (--goals) runs one per goal"),
+        (["ground", "--record-envelope"], "--record-envelope stores a grid's result: give --grid too"),
+        (
+            ["ground", "--grid", "object_size_z=0.05", "--record-envelope"],
+            "--record-envelope writes into a checkpoint folder; 'ground' is not one",
+        ),
+        (
+            ["ground", "--grid", "object_size_z=0.05", "--min-success", "0"],
+            "--min-success 0.0: must be in (0, 1]",
+        ),
         (["ground", "--episodes", "0"], "--episodes 0: must be >= 1"),
         (["ground", "--camera", "topview"], "invalid choice: 'topview'"),
         (["ground", "--num-envs", "0"], "--num-envs 0: must be >= 1"),

@@ -12,7 +12,9 @@ from agent_helpers import wilson_by_inversion
 
 from occluded_grasp_agents import load_policy, pretrained_names
 from occluded_grasp_agents.cli import explicit_fields, train_parser
+from occluded_grasp_agents.envelope import SIZE_AXES, GraspEnvelope
 from occluded_grasp_agents.evaluate import run_episodes
+from occluded_grasp_agents.grid import trained_ranges
 from occluded_grasp_agents.machine import cpu_model
 
 SHIPPED = ("ground", "side")
@@ -47,6 +49,16 @@ def test_manifest_rates_follow_from_the_recorded_failures(name: str) -> None:
             assert evaluation[f"{rate}_rate"] == hits / n, (case, rate)
             low, high = wilson_by_inversion(hits, n)
             assert evaluation[f"{rate}_ci95"] == [pytest.approx(low, abs=1e-9), pytest.approx(high, abs=1e-9)]
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_the_grasp_envelope_is_the_published_size_grid(name: str) -> None:
+    """The size selector's limits are the grid on the Results page, not numbers of their own."""
+    policy = load_policy(name)
+    grid = json.loads((DOCS_RESULTS / "grid" / f"{name}-size.json").read_text())
+    trained = trained_ranges(policy.env_id, policy.env_kwargs)
+    assert policy.envelope == GraspEnvelope.from_grid(grid, trained)
+    assert policy.envelope.judge([trained[a][0] for a in SIZE_AXES]).inside  # its own training box
 
 
 @pytest.mark.parametrize("name", SHIPPED)

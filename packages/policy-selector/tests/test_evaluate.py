@@ -49,7 +49,7 @@ def _policy(selector: Any) -> SelectorPolicy:
 
 
 def test_oracle_and_size_selectors_choose_right_on_mixed_scenarios() -> None:
-    for selector in (OracleSelector(), SizeSelector()):
+    for selector in (OracleSelector(), SizeSelector(limits="gripper")):
         results = run_scenario(_policy(selector), "mixed", 6)
         kinds = {r.occlusion for r in results}
         assert len(kinds) >= 2, kinds  # the mixed env really mixes over these seeds
@@ -88,8 +88,8 @@ def test_a_blow_up_is_recorded_and_never_a_success(monkeypatch: pytest.MonkeyPat
 
 
 def test_episodes_are_deterministic_and_seeded() -> None:
-    first = run_scenario(_policy(SizeSelector()), "ground", 2, seed_base=7)
-    again = run_scenario(_policy(SizeSelector()), "ground", 2, seed_base=7)
+    first = run_scenario(_policy(SizeSelector(limits="gripper")), "ground", 2, seed_base=7)
+    again = run_scenario(_policy(SizeSelector(limits="gripper")), "ground", 2, seed_base=7)
     assert [r.seed for r in first] == [7, 8]
     assert first == again
 
@@ -111,12 +111,13 @@ def test_the_vector_env_plays_the_same_episodes(selector: str) -> None:
 
 def test_mismatched_env_arguments_are_refused() -> None:
     policy = SelectorPolicy(
-        {"ground": StillPolicy(0.0, {"controller": "xz"}), "side": StillPolicy(0.0, {})}, SizeSelector()
+        {"ground": StillPolicy(0.0, {"controller": "xz"}), "side": StillPolicy(0.0, {})},
+        SizeSelector(limits="gripper"),
     )
     with pytest.raises(ValueError, match="different env arguments"):
         shared_env_kwargs(policy)
     with pytest.raises(ValueError, match="allowed"):
-        run_scenario(_policy(SizeSelector()), "table", 1)
+        run_scenario(_policy(SizeSelector(limits="gripper")), "table", 1)
 
 
 def test_summary_intervals_and_table() -> None:

@@ -9,6 +9,7 @@ import gymnasium
 import numpy as np
 import pytest
 
+from occluded_grasp_agents.envelope import GraspEnvelope
 from occluded_grasp_env.scripted import reach_goal_action
 from policy_selector import (
     OracleSelector,
@@ -54,9 +55,57 @@ def _pair(ground_q: float = -5.0, side_q: float = -1.0) -> dict[str, Policy]:
     ],
 )
 def test_size_selector(size: tuple[float, float, float], expected: str | None) -> None:
-    decision = SizeSelector().decide(OBS, {"object_size": np.array(size)}, _pair())
+    decision = SizeSelector(limits="gripper").decide(OBS, {"object_size": np.array(size)}, _pair())
     assert decision.name == expected
     assert decision.reason
+
+
+def _measured_pair() -> dict[str, Policy]:
+    """Two policies with envelopes shaped like the shipped ones' grids."""
+    pair = _pair()
+    side = {(x, z): 0.95 for x in (0.04, 0.06) for z in (0.05, 0.06)}
+    side[(0.04, 0.06)] = 0.45  # a narrow tall box fails, as the shipped Side policy does
+    pair["side"].envelope = GraspEnvelope(  # type: ignore[attr-defined]
+        ("object_size_x", "object_size_z"), {c: (r, 20) for c, r in side.items()}, {"object_size_y": 0.2}
+    )
+    ground = {(y, z): 1.0 if z < 0.07 else 0.0 for y in (0.15, 0.3) for z in (0.05, 0.06, 0.075)}
+    pair["ground"].envelope = GraspEnvelope(  # type: ignore[attr-defined]
+        ("object_size_y", "object_size_z"), {c: (r, 20) for c, r in ground.items()}, {"object_size_x": 0.15}
+    )
+    return pair
+
+
+@pytest.mark.parametrize(
+    ("size", "expected", "in_reason"),
+    [
+        ((0.06, 0.20, 0.06), "side", "side inside the measured envelope"),
+        ((0.05, 0.20, 0.05), "side", "inside"),  # between two grid widths: both neighbours passed
+        ((0.15, 0.20, 0.05), "ground", "ground inside"),
+        ((0.15, 0.25, 0.065), None, "measured 0% at y 0.15, z 0.075"),  # next to a failed cell
+        ((0.04, 0.20, 0.06), None, "side: measured 45% at x 0.04, z 0.06 (needs 80%)"),
+        ((0.06, 0.25, 0.06), None, "side: y 0.250 m not measured (trained 0.200)"),
+        ((0.15, 0.20, 0.08), None, "ground: z 0.080 m outside the measured 0.050-0.075"),
+    ],
+)
+def test_the_measured_size_rule_takes_only_boxes_inside_an_envelope(
+    size: tuple[float, float, float], expected: str | None, in_reason: str
+) -> None:
+    decision = SizeSelector().decide(OBS, {"object_size": np.array(size)}, _measured_pair())
+    assert decision.name == expected
+    assert in_reason in decision.reason
+
+
+def test_size_gripper_is_the_geometric_rule_by_name() -> None:
+    selector = make_selector("size-gripper")
+    assert isinstance(selector, SizeSelector) and selector.limits == "gripper"
+    assert selector.decide(OBS, {"object_size": np.array([0.06, 0.2, 0.06])}, _pair()).name == "side"
+
+
+def test_the_measured_size_rule_needs_an_envelope() -> None:
+    with pytest.raises(ValueError, match=r"policy 'side' records no grasp envelope.*limits='gripper'"):
+        SizeSelector().decide(OBS, {"object_size": np.array([0.06, 0.2, 0.06])}, _pair())
+    with pytest.raises(ValueError, match=r"limits='box'; allowed: \['measured', 'gripper'\]"):
+        SizeSelector(limits="box")
 
 
 def test_size_selector_needs_the_size_and_the_policies() -> None:
@@ -100,7 +149,7 @@ def test_oracle_uses_the_true_type() -> None:
 
 
 def test_selector_policy_gives_up_with_zero_actions_and_a_reason() -> None:
-    policy = SelectorPolicy(_pair(), SizeSelector())
+    policy = SelectorPolicy(_pair(), SizeSelector(limits="gripper"))
     policy.reset({"object_size": np.array([0.3, 0.3, 0.3])})
     np.testing.assert_array_equal(policy.act(OBS), np.zeros(6))
     assert policy.chosen is None and "exceed" in policy.reason
@@ -137,7 +186,7 @@ class ReachPolicy:
 
 def test_a_real_rollout_through_the_selector() -> None:
     env = gymnasium.make("OccludedGrasp-Mixed-v1", lift_at_end=True, horizon=40)
-    policy = SelectorPolicy({"ground": ReachPolicy(), "side": ReachPolicy()}, make_selector("size"))
+    policy = SelectorPolicy({"ground": ReachPolicy(), "side": ReachPolicy()}, SizeSelector(limits="gripper"))
     obs, info = env.reset(seed=0, options={"occlusion_type": "none"})
     policy.reset(info)
     for child in policy.policies.values():

@@ -18,6 +18,7 @@ from occluded_grasp_agents.config import (
     explicit_fields,
     load_json,
 )
+from occluded_grasp_agents.envelope import DEFAULT_MIN_SUCCESS, SIZE_AXES, GraspEnvelope, record_envelope
 from occluded_grasp_agents.evaluate import EVAL_SEED_BASE, run_episodes, summarize
 from occluded_grasp_agents.goal_sweep import check_goals, check_labels, plot_sweeps, sweep
 from occluded_grasp_agents.grid import Grid, evaluate_grid, plot_grid, trained_ranges
@@ -155,11 +156,29 @@ def eval_main(argv: list[str] | None = None) -> int:
         "table_friction=0.1,0.3 (names: occluded_grasp_env.Randomization); the heatmap (--png) shows the "
         "first two axes, pooled over the rest",
     )
+    grid_options.add_argument(
+        "--record-envelope",
+        action="store_true",
+        help="store the grid's measured success in the checkpoint folder's manifest as the policy's grasp "
+        "envelope, which the size selector reads (box extents only: object_size_x/y/z)",
+    )
+    grid_options.add_argument(
+        "--min-success",
+        type=float,
+        default=DEFAULT_MIN_SUCCESS,
+        help="with --record-envelope: the success a cell needs to count as graspable",
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
     if args.grid is not None and (args.goals is not None or args.video is not None):
         parser.error("--grid runs one evaluation per cell: not with --goals or --video")
+    if args.record_envelope and args.grid is None:
+        parser.error("--record-envelope stores a grid's result: give --grid too")
+    if args.record_envelope and not Path(args.policy).is_dir():
+        parser.error(f"--record-envelope writes into a checkpoint folder; {args.policy!r} is not one")
+    if not 0.0 < args.min_success <= 1.0:
+        parser.error(f"--min-success {args.min_success}: must be in (0, 1]")
     if args.grid is not None and (args.compare or args.labels):
         parser.error("--compare and --labels belong to a goal sweep (--goals), not to --grid")
     if not isinstance(args.env_kwargs, dict):
@@ -250,10 +269,20 @@ def _goal_sweep(args: argparse.Namespace) -> int:
 
 def _grid(args: argparse.Namespace) -> int:
     grid = Grid.parse(args.grid)  # before loading anything: a bad axis fails at once
+    if args.record_envelope and any(name not in SIZE_AXES for name in grid.names):
+        raise ValueError(
+            f"--record-envelope: the grid varies {[n for n in grid.names if n not in SIZE_AXES]}; "
+            f"a grasp envelope is measured over box extents only ({list(SIZE_AXES)})"
+        )
     policy, env_id, kwargs = _policy_and_env(args)
     adr = policy.manifest.get("train_config", {}).get("adr", "none")
     # An ADR policy's final ranges are not in its manifest: say nothing rather than the wrong thing.
     trained = trained_ranges(policy.env_id, policy.env_kwargs) if adr == "none" else None
+    if args.record_envelope and trained is None:
+        raise ValueError(
+            f"--record-envelope: {args.policy} was trained with adr={adr!r}, whose final ranges its "
+            "manifest does not record, so the extents off the grid are unknown"
+        )
     rows = evaluate_grid(
         policy.act,
         env_id,
@@ -279,7 +308,12 @@ def _grid(args: argparse.Namespace) -> int:
     if args.json is not None:
         write_json(args.json, result)
     if args.png is not None:
-        plot_grid(result, args.png, title=str(args.policy))
+        plot_grid(result, args.png, title=Path(args.policy).name)
+    if args.record_envelope:
+        assert trained is not None
+        envelope = GraspEnvelope.from_grid(result, trained, args.min_success)
+        record_envelope(Path(args.policy), envelope)
+        print(f"recorded the grasp envelope in {Path(args.policy) / 'manifest.json'}")
     return 0
 
 

@@ -112,8 +112,8 @@ class TrainConfig:
     restart_prob: float = _f(
         0.0,
         "fraction of training episodes that start from a state an earlier training episode reached "
-        "(a start-state curriculum over box tilt and shift; evaluation always starts fresh; needs "
-        "--num-envs 1)",
+        "(a start-state curriculum over box tilt and shift; evaluation always starts fresh; with "
+        "--num-envs > 1 one archive serves all worlds)",
     )
     restart_shift_bins: int = _f(
         1, "start-state cells: 2 cm bins of the box's shift from its start (1: tilt only, in 10° bins)"

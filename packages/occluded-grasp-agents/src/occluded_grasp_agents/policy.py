@@ -15,6 +15,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 import occluded_grasp_env  # noqa: F401  (registers the ids a loaded policy names)
 from occluded_grasp_agents.checkpoint import CRITIC_FILE, load_state_checked, read_policy_checkpoint
 from occluded_grasp_agents.devices import resolve_device
+from occluded_grasp_agents.envelope import manifest_envelope
 from occluded_grasp_agents.models import OBSERVATION_KEYS, make_actor, make_critic
 
 PRETRAINED_DIR = "pretrained"
@@ -39,6 +40,8 @@ class LoadedPolicy:
         env_kwargs: the env arguments it was trained with, so that
             ``gymnasium.make(p.env_id, **p.env_kwargs)`` builds its env.
         manifest: the checkpoint's whole manifest.
+        envelope: the boxes it was measured to grasp (``envelope.GraspEnvelope``), if a grid
+            evaluation recorded them (``occluded-grasp-eval --grid ... --record-envelope``).
     """
 
     def __init__(self, folder: Path, device: str = "cpu") -> None:
@@ -48,6 +51,7 @@ class LoadedPolicy:
         self.manifest: dict[str, Any] = checkpoint.manifest
         self.env_id: str = checkpoint.manifest["env_id"]
         self.env_kwargs: dict[str, Any] = dict(checkpoint.manifest["env_kwargs"])
+        self.envelope = manifest_envelope(checkpoint.manifest)
         self.spec = checkpoint.spec
         self.actor = make_actor(self.spec)
         load_state_checked(self.actor, checkpoint.actor_state, self.folder / "actor.safetensors")

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, Final, Protocol
 
 import numpy as np
 
+from occluded_grasp_agents.envelope import GraspEnvelope
 from occluded_grasp_env import OCCLUSION_TYPES
 from policy_selector.protocol import Policy
 
@@ -46,12 +48,19 @@ class _DecideOnce:
 
 
 class SizeSelector(_DecideOnce):
-    """Algorithm 1 of the DeepRob report with its bugs fixed (quirk D3).
+    """Algorithm 1 of the DeepRob report with its bugs fixed (quirk D3), its limits measured.
 
-    Full box extents (``info["object_size"]``, the stand-in for perception) are compared with the
-    gripper's opening minus a margin. The top grasp (the side/none policy) straddles the box along
-    x, so x must fit; otherwise the ground grasp holds the box across its height, so z must fit;
-    otherwise it gives up. (The report tested "x or y", with half extents against 0.07.)
+    The box's full extents (``info["object_size"]``, the stand-in for perception) decide. The top
+    grasp (the side/none policy) is tried first, then the ground policy; a box neither takes is a
+    reported give-up.
+
+    ``limits="measured"`` (the default): a policy takes a box that lies inside the grasp envelope
+    a held-out grid measured for it (``occluded_grasp_agents.envelope``; recorded in its manifest
+    by ``occluded-grasp-eval FOLDER --grid ... --record-envelope``). A policy without one is an
+    error, not a guess. ``limits="gripper"``: the report's geometric rule, the extents against
+    the gripper's opening minus ``margin`` (x for the top grasp, which straddles the box along
+    x; the height for the ground grasp, which holds the box across it). (The report tested
+    "x or y", with half extents against 0.07.)
     """
 
     def __init__(
@@ -59,27 +68,61 @@ class SizeSelector(_DecideOnce):
         *,
         top: str = "side",
         ground: str = "ground",
+        limits: str = "measured",
         opening: float = GRIPPER_OPENING,
         margin: float = 0.01,
     ) -> None:
+        if limits not in SIZE_LIMITS:
+            raise ValueError(f"limits={limits!r}; allowed: {list(SIZE_LIMITS)}")
         if not 0.0 <= margin < opening:
             raise ValueError(f"margin={margin} must be in [0, opening={opening})")
-        self.top, self.ground, self.limit = top, ground, opening - margin
+        self.top, self.ground, self.limits, self.limit = top, ground, limits, opening - margin
 
     def decide(
         self, observation: Mapping[str, Any], info: Mapping[str, Any], policies: Mapping[str, Policy]
     ) -> Decision:
         if "object_size" not in info:
             raise ValueError("SizeSelector needs info['object_size'] (the box's full extents)")
-        x, _, z = (float(v) for v in np.asarray(info["object_size"]).reshape(3))
+        size = tuple(float(v) for v in np.asarray(info["object_size"]).reshape(3))
         for name in (self.top, self.ground):
             if name not in policies:
                 raise ValueError(f"SizeSelector needs a policy named {name!r}; have {sorted(policies)}")
+        if self.limits == "gripper":
+            return self._by_gripper(size)
+        reasons = []
+        for name in (self.top, self.ground):
+            verdict = _envelope(name, policies[name]).judge(size)
+            if verdict.inside:
+                return Decision(name, f"box {_extents(size)}: {name} {verdict.reason}")
+            reasons.append(f"{name}: {verdict.reason}")
+        return Decision(None, f"box {_extents(size)} is in neither measured envelope ({'; '.join(reasons)})")
+
+    def _by_gripper(self, size: tuple[float, ...]) -> Decision:
+        x, _, z = size
         if x <= self.limit:
             return Decision(self.top, f"box x {x:.3f} m fits the {self.limit:.3f} m grip: top grasp")
         if z <= self.limit:
             return Decision(self.ground, f"box x {x:.3f} m too wide, height {z:.3f} m fits: side-face grasp")
         return Decision(None, f"box x {x:.3f} m and height {z:.3f} m both exceed the {self.limit:.3f} m grip")
+
+
+#: What ``SizeSelector`` compares the box with.
+SIZE_LIMITS: Final = ("measured", "gripper")
+
+
+def _envelope(name: str, policy: Policy) -> GraspEnvelope:
+    envelope = getattr(policy, "envelope", None)
+    if not isinstance(envelope, GraspEnvelope):
+        raise ValueError(
+            f"policy {name!r} records no grasp envelope: measure one with occluded-grasp-eval FOLDER "
+            "--grid object_size_z=... --lift --record-envelope, or use SizeSelector(limits='gripper') "
+            "(on the command lines: --selector size-gripper)"
+        )
+    return envelope
+
+
+def _extents(size: tuple[float, ...]) -> str:
+    return "x".join(f"{v:.3f}" for v in size) + " m"
 
 
 class QValueSelector:
@@ -150,9 +193,11 @@ class OracleSelector(_DecideOnce):
         return Decision(name, f"true occlusion type {kind!r}")
 
 
-#: Selector name → class, for command lines and ``make_selector``.
-SELECTORS: Final[dict[str, type[SizeSelector | QValueSelector | OracleSelector]]] = {
+#: Selector name → a factory of it with its settings, for command lines and ``make_selector``.
+#: ``size-gripper`` is the size rule without measured envelopes (for policies that have none).
+SELECTORS: Final[dict[str, Callable[[], Selector]]] = {
     "size": SizeSelector,
+    "size-gripper": partial(SizeSelector, limits="gripper"),
     "qvalue": QValueSelector,
     "oracle": OracleSelector,
 }
