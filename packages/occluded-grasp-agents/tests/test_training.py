@@ -15,6 +15,7 @@ from safetensors.torch import load_file
 
 from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.adr import load_adr_config
+from occluded_grasp_agents.grid import policy_trained_ranges
 from occluded_grasp_agents.trainer import is_better
 from occluded_grasp_env.curriculum import GOAL_CELL, VectorRestartFromVisited
 
@@ -141,6 +142,14 @@ def test_parallel_envs_with_adr_run_and_log_the_boundaries(tmp_path: Path) -> No
     assert logged.read_text().splitlines()[-1] == "160,1.5"
     state = json.loads((tmp_path / "parallel" / "state" / "trainer.json").read_text())
     assert [b["name"] for b in state["adr"]["boundaries"]] == ["goal_low", "goal_high"]
+    # the checkpoint records the ranges ADR reached, which a grid evaluation takes as trained
+    policy = load_policy(tmp_path / "parallel" / "policy")
+    assert policy.manifest["adr_ranges"] == {"goal": [1.5, 1.5]}
+    trained = policy_trained_ranges(policy)
+    assert trained is not None and trained["goal"] == (1.5, 1.5)
+    assert trained["object_size_z"] == (0.05, 0.05)  # the rest: the env's own
+    del policy.manifest["adr_ranges"]  # as an ADR checkpoint written before they were recorded
+    assert policy_trained_ranges(policy) is None
 
 
 def _adr_every_episode(tmp_path: Path) -> str:

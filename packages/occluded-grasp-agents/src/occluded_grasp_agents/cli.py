@@ -21,7 +21,7 @@ from occluded_grasp_agents.config import (
 from occluded_grasp_agents.envelope import DEFAULT_MIN_SUCCESS, SIZE_AXES, GraspEnvelope, record_envelope
 from occluded_grasp_agents.evaluate import EVAL_SEED_BASE, run_episodes, summarize
 from occluded_grasp_agents.goal_sweep import check_goals, check_labels, plot_sweeps, sweep
-from occluded_grasp_agents.grid import Grid, evaluate_grid, plot_grid, trained_ranges
+from occluded_grasp_agents.grid import Grid, evaluate_grid, plot_grid, policy_trained_ranges
 from occluded_grasp_agents.io import read_json, write_json
 from occluded_grasp_agents.plot import plot_runs
 from occluded_grasp_agents.policy import LoadedPolicy, load_policy
@@ -275,13 +275,12 @@ def _grid(args: argparse.Namespace) -> int:
             f"a grasp envelope is measured over box extents only ({list(SIZE_AXES)})"
         )
     policy, env_id, kwargs = _policy_and_env(args)
+    trained = policy_trained_ranges(policy)
     adr = policy.manifest.get("train_config", {}).get("adr", "none")
-    # An ADR policy's final ranges are not in its manifest: say nothing rather than the wrong thing.
-    trained = trained_ranges(policy.env_id, policy.env_kwargs) if adr == "none" else None
     if args.record_envelope and trained is None:
         raise ValueError(
-            f"--record-envelope: {args.policy} was trained with adr={adr!r}, whose final ranges its "
-            "manifest does not record, so the extents off the grid are unknown"
+            f"--record-envelope: {args.policy} was trained with adr={adr!r}, and its manifest does not "
+            "record the ranges ADR reached (adr_ranges), so the extents off the grid are unknown"
         )
     rows = evaluate_grid(
         policy.act,

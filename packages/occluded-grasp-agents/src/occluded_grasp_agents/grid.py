@@ -24,6 +24,7 @@ import numpy as np
 
 from occluded_grasp_agents.evaluate import EVAL_SEED_BASE, Rate, run_episodes, summarize
 from occluded_grasp_agents.io import atomic_path
+from occluded_grasp_agents.policy import LoadedPolicy
 from occluded_grasp_agents.rollout import ActFn
 from occluded_grasp_env import Randomization
 
@@ -100,6 +101,19 @@ def trained_ranges(env_id: str, env_kwargs: Mapping[str, Any]) -> dict[str, tupl
         return ranges
     finally:
         env.close()
+
+
+def policy_trained_ranges(policy: LoadedPolicy) -> dict[str, tuple[float, float]] | None:
+    """The ranges a loaded policy was trained on: its env's, with those ADR reached on top
+    (``adr_ranges`` in its manifest, written since ADR runs record them); None for an ADR
+    policy whose manifest predates that (better no ranges than wrong ones)."""
+    ranges = trained_ranges(policy.env_id, policy.env_kwargs)
+    if policy.manifest.get("train_config", {}).get("adr", "none") == "none":
+        return ranges
+    reached = policy.manifest.get("adr_ranges")
+    if reached is None:
+        return None
+    return {**ranges, **{name: (float(low), float(high)) for name, (low, high) in reached.items()}}
 
 
 def outside(cell: Mapping[str, float], ranges: Mapping[str, tuple[float, float]]) -> dict[str, float]:

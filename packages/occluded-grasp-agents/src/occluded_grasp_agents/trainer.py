@@ -625,9 +625,16 @@ class Trainer:
             env_kwargs=cfg.env_kwargs,
             env_steps=p.env_steps,
             last_eval=evaluation,
-            extra={"train_config": cfg.to_json()},
+            extra={"train_config": cfg.to_json(), **self._adr_record()},
         )
         write_json(self.out / "history.json", p.history)
+
+    def _adr_record(self) -> dict[str, Any]:
+        """With ADR, the ranges its training episodes were drawn from when the checkpoint was
+        written (``adr_ranges``), so that a grid evaluation knows what the policy was trained on."""
+        if self.adr is None:
+            return {}
+        return {"adr_ranges": {name: list(bounds) for name, bounds in sorted(self.adr.ranges().items())}}
 
     def _warm_start(self, source: Path) -> None:
         """Continue another run's training under new env arguments, in this run's folder.
