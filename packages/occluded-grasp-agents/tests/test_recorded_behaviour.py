@@ -4,7 +4,8 @@ policies' evaluation episodes against values recorded before the code was reorga
 ``data/recorded_behaviour.json`` holds the values and the CPU they were recorded on. The same
 command gives other floats on another kind of CPU (docs/training.md, "Repeating a run"), so on
 the recording CPU every value must match to the last bit, and elsewhere the discrete outcomes
-must match and the floats agree to 1e-6. Re-record only for an intended behaviour change:
+must match and the floats agree to 1e-6 (a policy's whole episodes: 2e-3). Re-record only for
+an intended behaviour change:
 
     python packages/occluded-grasp-agents/tests/test_recorded_behaviour.py
 """
@@ -135,14 +136,23 @@ def recorded() -> dict[str, Any]:
     return json.loads(RECORD.read_text())  # type: ignore[no-any-return]
 
 
-def _compare(now: dict[str, Any], then: dict[str, Any], same_cpu: bool) -> None:
+#: How far floats may differ on another kind of CPU: a few env steps or a tiny training run stay
+#: within 1e-6; a policy's whole 50-step, contact-rich episodes amplify the last-bit differences
+#: further (between the recording Intel Xeon and an AMD EPYC: final rewards up to 3e-4 apart).
+CROSS_CPU_TOLERANCE = 1e-6
+CROSS_CPU_EPISODE_TOLERANCE = 2e-3
+
+
+def _compare(
+    now: dict[str, Any], then: dict[str, Any], same_cpu: bool, tolerance: float = CROSS_CPU_TOLERANCE
+) -> None:
     assert now.get("flags") == then.get("flags")
     if same_cpu:
         assert now.get("exact") == then.get("exact")
         assert now["floats"] == then["floats"]  # to the last bit
         return
     for key, value in then["floats"].items():
-        assert np.allclose(now["floats"][key], value, rtol=1e-6, atol=1e-6), key
+        assert np.allclose(now["floats"][key], value, rtol=tolerance, atol=tolerance), key
     for key, value in now["floats"].items():
         assert np.all(np.isfinite(np.asarray(value, dtype=np.float64))), key
 
@@ -170,7 +180,8 @@ def test_shipped_policy_episodes_are_unchanged(
     name: str, env_id: str, episodes: int, recorded: dict[str, Any]
 ) -> None:
     now = policy_episodes(name, env_id, episodes)
-    _compare(now, recorded["policies"][f"{name} on {env_id}"], recorded["cpu"] == cpu_model())
+    then = recorded["policies"][f"{name} on {env_id}"]
+    _compare(now, then, recorded["cpu"] == cpu_model(), CROSS_CPU_EPISODE_TOLERANCE)
 
 
 if __name__ == "__main__":
