@@ -382,6 +382,12 @@ def test_the_averaged_actor_is_what_checkpoints_hold_and_it_resumes_exactly(tmp_
     assert int(full.averaged_actor.n_averaged) == full.progress.updates
     resumed = load_file(str(tmp_path / "split" / "policy" / "actor.safetensors"))
     assert all(torch.equal(saved[k], resumed[k]) for k in saved)
+    # every evaluation also scores the live actor on the same episodes, beside the average
+    assert full.progress.history and all(
+        0.0 <= row["live_success_rate"] <= 1.0 for row in full.progress.history
+    )
+    logged = tmp_path / "full" / "logs" / "csv" / "scalars" / "eval" / "live_success_rate.csv"
+    assert len(logged.read_text().splitlines()) == len(full.progress.history)
 
 
 def test_bad_averaging_decay_is_refused() -> None:

@@ -94,7 +94,8 @@ class TrainConfig:
     actor_ema: float = _f(
         0.0,
         "decay per update of an exponential moving average of the actor (torch's AveragedModel) "
-        "that evaluations, checkpoints and so the shipped policy use; 0: the live actor",
+        "that evaluations, checkpoints and so the shipped policy use (each evaluation also scores the "
+        "live actor: eval/live_success_rate); 0: the live actor",
     )
     clamp_target_q: bool = _f(True, "clamp the target min-Q at <= 0 (valid because rewards are <= 0)")
     her_ratio: float = _f(0.6, "fraction of each batch relabelled with a future achieved goal")

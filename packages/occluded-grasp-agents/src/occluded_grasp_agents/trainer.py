@@ -518,13 +518,14 @@ class Trainer:
         """The actor that evaluations and checkpoints use (the averaged one with ``actor_ema``)."""
         return self.averaged_actor.module if self.averaged_actor is not None else self.actor
 
-    def act(self, observation: Mapping[str, np.ndarray]) -> np.ndarray:
-        """The evaluated actor, deterministic, on one Gymnasium observation."""
+    def act(self, observation: Mapping[str, np.ndarray], actor: torch.nn.Module | None = None) -> np.ndarray:
+        """The evaluated actor (or ``actor``), deterministic, on one Gymnasium observation."""
         td = TensorDict(
             {k: torch.as_tensor(observation[k], dtype=torch.float32) for k in ("observation", "desired_goal")}
         ).to(self.device)
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-            action: np.ndarray = self.policy_actor(td)["action"].cpu().numpy().astype(np.float64)
+            chosen = self.policy_actor if actor is None else actor
+            action: np.ndarray = chosen(td)["action"].cpu().numpy().astype(np.float64)
         return action
 
     def _evaluate(self) -> None:
@@ -549,6 +550,20 @@ class Trainer:
             "episodes": summary.episodes,
             "eval_seconds": round(time.perf_counter() - start, 2),
         }
+        if self.averaged_actor is not None:
+            # The live actor on the same episodes, so that a run shows what the average changed.
+            live = summarize(
+                run_episodes(
+                    lambda obs: self.act(obs, self.actor),
+                    cfg.env_id,
+                    cfg.env_kwargs,
+                    cfg.eval_episodes,
+                    seed_base=cfg.eval_seed_base,
+                    ranges=ranges,
+                )
+            )
+            p.last_eval["live_success_rate"] = live.success_rate
+            p.last_eval["live_mean_final_reward"] = live.mean_final_reward
         p.history.append(dict(p.last_eval))
         if is_better(p.last_eval, p.best_eval):
             p.best_eval = dict(p.last_eval)
@@ -575,6 +590,8 @@ class Trainer:
         if p.last_eval is not None and p.last_eval["env_steps"] == p.env_steps:
             values["eval/success_rate"] = p.last_eval["success_rate"]
             values["eval/mean_final_reward"] = p.last_eval["mean_final_reward"]
+            if "live_success_rate" in p.last_eval:
+                values["eval/live_success_rate"] = p.last_eval["live_success_rate"]
         if self.adr is not None:
             values.update({f"adr/{k}": v for k, v in self.adr.values().items()})
             values["adr/expansions"] = float(self.adr.expansions)
