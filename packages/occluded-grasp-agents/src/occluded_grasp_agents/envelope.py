@@ -111,10 +111,7 @@ class GraspEnvelope:
                     "add it to the grid to measure the envelope along it"
                 )
             fixed[name] = low
-        cells = {
-            tuple(float(row["cell"][a]) for a in axes): (float(row["success_rate"]), int(row["episodes"]))
-            for row in result["cells"]
-        }
+        cells = _cells(axes, result["cells"])
         kept = ("env_id", "env_kwargs", "episodes_per_cell", "first_seed")
         source = {k: result[k] for k in kept if k in result}
         return cls(axes, cells, fixed, min_success, source)
@@ -158,10 +155,7 @@ class GraspEnvelope:
     @classmethod
     def from_json(cls, value: Mapping[str, Any]) -> GraspEnvelope:
         axes = tuple(value["axes"])
-        cells = {
-            tuple(float(row["cell"][a]) for a in axes): (float(row["success_rate"]), int(row["episodes"]))
-            for row in value["cells"]
-        }
+        cells = _cells(axes, value["cells"])
         fixed = {k: float(v) for k, v in value["fixed"].items()}
         return cls(axes, cells, fixed, float(value["min_success"]), value.get("source"))
 
@@ -177,6 +171,17 @@ def manifest_envelope(manifest: Mapping[str, Any]) -> GraspEnvelope | None:
     """The envelope a policy manifest records, or None if it records none."""
     value = manifest.get(MANIFEST_KEY)
     return None if value is None else GraspEnvelope.from_json(value)
+
+
+def _cells(
+    axes: tuple[str, ...], rows: Sequence[Mapping[str, Any]]
+) -> dict[tuple[float, ...], tuple[float, int]]:
+    """Per cell (its values in ``axes`` order): success rate and episodes, from JSON rows (a grid
+    result's or an envelope's own)."""
+    return {
+        tuple(float(row["cell"][a]) for a in axes): (float(row["success_rate"]), int(row["episodes"]))
+        for row in rows
+    }
 
 
 def _short(name: str) -> str:
