@@ -17,6 +17,7 @@ LAYERS = (
     "calibration",
     "loading",
     "evaluate",
+    "grid",
     "demo",
     "cli",
 )

@@ -188,6 +188,49 @@ def plot_grid(result: Mapping[str, Any], path: Path, title: str = "") -> None:
     """A heatmap of success over the grid's first two axes (one row for a one-axis grid),
     pooled over the others, each square also showing the lift rate if lifted; squares inside
     the trained ranges are outlined."""
+    plot_grids([(title, result)], path)
+
+
+def plot_grids(panels: Sequence[tuple[str, Mapping[str, Any]]], path: Path, per_row: int = 2) -> None:
+    """``plot_grid``'s heatmap for each (title, result), ``per_row`` to a row, in one figure
+    (results over the same axes then compare square by square: selectors, or policies)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not panels:
+        raise ValueError("plot_grids needs at least one (title, result) panel")
+    if per_row < 1:
+        raise ValueError(f"per_row={per_row} must be >= 1")
+    columns, rows = _panel_shape(panels[0][1])
+    across = min(per_row, len(panels))
+    down = math.ceil(len(panels) / across)
+    fig, axes = plt.subplots(
+        down, across, figsize=(across * (1.1 * columns + 2.4), down * (0.8 * rows + 1.7)), squeeze=False
+    )
+    for ax, (title, result) in zip(axes.flat, panels, strict=False):
+        fig.colorbar(_draw_grid(ax, result, title), ax=ax, fraction=0.05)
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.set_visible(False)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+
+
+def _panel_shape(result: Mapping[str, Any]) -> tuple[int, int]:
+    """(squares along x, squares along y) of a result's heatmap."""
+    names: list[str] = result["axes"]
+    cells = [row["cell"] for row in result["cells"]]
+    ys = {cell[names[1]] for cell in cells} if len(names) > 1 else {None}
+    return len({cell[names[0]] for cell in cells}), len(ys)
+
+
+def _draw_grid(ax: Any, result: Mapping[str, Any], title: str) -> Any:
+    """One heatmap on ``ax`` (see ``plot_grid``); returns the image for a colour bar."""
+    from matplotlib.patches import Rectangle
+
     names: list[str] = result["axes"]
     x, y = names[0], names[1] if len(names) > 1 else None
     rows = result["cells"]
@@ -203,13 +246,6 @@ def plot_grid(result: Mapping[str, Any], path: Path, title: str = "") -> None:
         for row in rows
         if row.get("inside_trained")
     }
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Rectangle
-
-    fig, ax = plt.subplots(figsize=(1.1 * len(xs) + 2.4, 0.8 * len(ys) + 1.7))
     shown = ax.imshow(image, cmap="RdYlGn", vmin=0, vmax=100, origin="lower", aspect="auto")
     for j, yv in enumerate(ys):
         for i, xv in enumerate(xs):
@@ -230,10 +266,7 @@ def plot_grid(result: Mapping[str, Any], path: Path, title: str = "") -> None:
     episodes = "/".join(str(n) for n in sorted({r.n for r in success.values()}))
     what = "success % (lift %)" if lift is not None else "success %"
     pooled_text = f", pooled over {', '.join(others)}" if others else ""
-    heading = f"{what} of {episodes} episodes per square{pooled_text}; outlined: trained"
+    outlined = "; outlined: trained" if inside else ""
+    heading = f"{what} of {episodes} episodes per square{pooled_text}{outlined}"
     ax.set_title(f"{title}: {heading}" if title else heading, fontsize=7)
-    fig.colorbar(shown, ax=ax, fraction=0.05)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+    return shown

@@ -6,7 +6,7 @@
 and ``from_checkpoints`` build one over trained policies.
 
 Modules depend on each other in one direction: protocol → selectors → selector_policy →
-scenarios → calibration → loading → evaluate → demo → cli.
+scenarios → calibration → loading → evaluate → grid, demo → cli.
 """
 
 from policy_selector.loading import from_checkpoints, from_pretrained
@@ -16,6 +16,7 @@ from policy_selector.selectors import (
     POLICY_FOR_OCCLUSION,
     SELECTORS,
     Decision,
+    FixedSelector,
     OracleSelector,
     QValueSelector,
     Selector,
@@ -29,6 +30,7 @@ __all__ = [
     "POLICY_FOR_OCCLUSION",
     "SELECTORS",
     "Decision",
+    "FixedSelector",
     "OracleSelector",
     "Policy",
     "QValueSelector",

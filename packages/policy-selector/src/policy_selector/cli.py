@@ -1,4 +1,5 @@
-"""``policy-selector demo|evaluate|calibrate``: the main job; a selector per scenario; re-fit critics."""
+"""``policy-selector demo|evaluate|grid|calibrate``: the main job; a selector per scenario; the
+selectors over a grid of boxes; re-fit critics."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from typing import Any
 
 from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.fqe import FQEConfig
+from occluded_grasp_agents.grid import Grid
 from occluded_grasp_agents.io import write_json
 from occluded_grasp_env import CAMERAS
 from policy_selector.calibration import (
@@ -24,7 +26,8 @@ from policy_selector.calibration import (
 )
 from policy_selector.demo import run_demo
 from policy_selector.evaluate import format_table, run_scenario, summarize_scenario
-from policy_selector.loading import from_checkpoints
+from policy_selector.grid import evaluate_selectors_on_grid, format_grid_table, plot_selector_grid
+from policy_selector.loading import from_checkpoints, load_candidates
 from policy_selector.scenarios import SCENARIOS, SINGLE_TYPE_SCENARIOS
 from policy_selector.selectors import SELECTORS
 
@@ -87,6 +90,40 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.Argument
     evaluate.add_argument("--json", type=Path, metavar="FILE", help="write summaries and every episode here")
     evaluate.add_argument("--calibration", default="auto", metavar="DIR|auto|none", help=CALIBRATION_HELP)
 
+    grid = commands.add_parser(
+        "grid",
+        help="the selectors and each policy alone over a grid of boxes and physics, in one scenario",
+        formatter_class=defaults,
+    )
+    grid.add_argument("--scenario", choices=list(SCENARIOS), required=True, help="the scenario to run")
+    grid.add_argument(
+        "--grid",
+        nargs="+",
+        metavar="NAME=V1,V2",
+        required=True,
+        help="every combination of these randomization values, e.g. object_size_z=0.04,0.06 "
+        "(names: occluded_grasp_env.Randomization); the heatmaps (--png) show the first two axes",
+    )
+    grid.add_argument(
+        "--selector",
+        nargs="+",
+        choices=list(SELECTORS),
+        default=["size", "qvalue"],
+        help="the rules to compare",
+    )
+    grid.add_argument(
+        "--episodes", type=int, default=20, help="episodes per cell and rule (seeds 1000000 + i)"
+    )
+    grid.add_argument("--lift", action="store_true", help="grasp and lift after the last step")
+    _add_policy_arguments(grid)
+    grid.add_argument(
+        "--env-kwargs", type=json.loads, default={}, help="JSON object merged over the env arguments"
+    )
+    grid.add_argument("--num-envs", type=int, default=1, help="episodes at a time in the batched vector env")
+    grid.add_argument("--json", type=Path, metavar="FILE", help="write every cell's summaries here")
+    grid.add_argument("--png", type=Path, metavar="FILE", help="one heatmap per rule and of the best of both")
+    grid.add_argument("--calibration", default="auto", metavar="DIR|auto|none", help=CALIBRATION_HELP)
+
     fit = commands.add_parser(
         "calibrate",
         help="re-fit each policy's critics on every scenario (for the Q-value rule)",
@@ -110,7 +147,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.Argument
     fit.add_argument("--updates", type=int, default=20_000, help="critic gradient steps per policy")
     fit.add_argument("--seed", type=int, default=0, help="torch seed of the fit")
     fit.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
-    return parser, {"demo": demo, "evaluate": evaluate, "calibrate": fit}
+    return parser, {"demo": demo, "evaluate": evaluate, "grid": grid, "calibrate": fit}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -125,6 +162,8 @@ def main(argv: list[str] | None = None) -> int:
             return _demo(sub, args)
         if args.command == "calibrate":
             return _calibrate(args)
+        if args.command == "grid":
+            return _grid(sub, args)
         return _evaluate(sub, args)
     except (FileNotFoundError, ValueError) as err:
         sub.error(str(err))
@@ -184,6 +223,36 @@ def _evaluate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
             "episodes": episodes,
         }
         write_json(args.json, payload)
+    return 0
+
+
+def _grid(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    if not isinstance(args.env_kwargs, dict):
+        parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    if args.num_envs < 1:
+        parser.error(f"--num-envs {args.num_envs}: must be >= 1")
+    grid = Grid.parse(args.grid)
+    sources = {"ground": args.ground, "side": args.side}
+    calibration = resolve_calibration(args.calibration, sources)
+    print(f"critics: {describe_calibration(calibration)}")
+    policies = load_candidates(sources, calibration=calibration)
+    result = evaluate_selectors_on_grid(
+        policies,
+        args.selector,
+        args.scenario,
+        grid,
+        args.episodes,
+        lift=args.lift,
+        num_envs=args.num_envs,
+        env_kwargs=args.env_kwargs,
+        log=print,
+    )
+    result = {"policies": sources, "calibration": describe_calibration(calibration), **result}
+    print(format_grid_table(result))
+    if args.json is not None:
+        write_json(args.json, result)
+    if args.png is not None:
+        plot_selector_grid(result, args.png)
     return 0
 
 

@@ -94,8 +94,12 @@ def run_scenario(
     seed_base: int = EVAL_SEED_BASE,
     env_kwargs: Mapping[str, Any] | None = None,
     num_envs: int = 1,
+    ranges: Mapping[str, tuple[float, float]] | None = None,
 ) -> list[SelectorEpisode]:
     """``episodes`` deterministic episodes (seeds ``seed_base + i``) of one scenario.
+
+    ``ranges`` overrides the scenario's randomization ranges (``occluded_grasp_env.Randomization``
+    names; a range of one value fixes it, as a grid cell does).
 
     With ``video``, the first ``video_episodes`` episodes (all by default) are rendered, captioned
     with the chosen policy, and written there; ``frames``, if given, receives the same frames.
@@ -113,10 +117,12 @@ def run_scenario(
     if lift:
         kwargs["lift_at_end"] = True
     if num_envs > 1:
-        return _run_batched(policy, env_id, kwargs, episodes, lift, seed_base, num_envs)
+        return _run_batched(policy, env_id, kwargs, episodes, lift, seed_base, num_envs, ranges)
     if video is not None:
         kwargs.update(render_mode="rgb_array", camera=camera, width=size, height=size)
     env = gymnasium.make(env_id, **kwargs)
+    if ranges:
+        env.unwrapped.set_randomization_ranges(dict(ranges))  # type: ignore[attr-defined]
     recorded: list[np.ndarray] = [] if frames is None else frames
     to_record = episodes if video_episodes is None else video_episodes
     results: list[SelectorEpisode] = []
@@ -149,6 +155,7 @@ def _run_batched(
     lift: bool,
     seed_base: int,
     num_envs: int,
+    ranges: Mapping[str, tuple[float, float]] | None = None,
 ) -> list[SelectorEpisode]:
     """``run_scenario`` on the vector env. Each world runs its own deep copy of the policy: a
     selector (and any policy) keeps per-episode state, which worlds must not share."""
@@ -156,6 +163,8 @@ def _run_batched(
     env: Any = gymnasium.make_vec(
         env_id, num_envs=worlds, vectorization_mode="vector_entry_point", autoreset_mode="disabled", **kwargs
     )
+    if ranges:
+        env.unwrapped.set_randomization_ranges(dict(ranges))
     recorded: dict[int, SelectorEpisode] = {}
 
     def agent(world_policy: SelectorPolicy) -> WorldAgent:

@@ -6,15 +6,16 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from occluded_grasp_agents import load_policy, pretrained_names
+from occluded_grasp_agents.policy import LoadedPolicy
 from policy_selector.calibration import PRETRAINED_SOURCES, apply_calibration, shipped_calibration
 from policy_selector.selector_policy import SelectorPolicy
 from policy_selector.selectors import make_selector
 
 
-def from_checkpoints(
-    selector: str, sources: Mapping[str, str | Path], *, calibration: Path | None = None
-) -> SelectorPolicy:
-    """Over ``load_policy(source)`` for each name (a checkpoint folder or a pretrained name).
+def load_candidates(
+    sources: Mapping[str, str | Path], *, calibration: Path | None = None
+) -> dict[str, LoadedPolicy]:
+    """``load_policy(source)`` for each name (a checkpoint folder or a pretrained name).
 
     ``calibration``: a folder written by ``policy-selector calibrate`` whose critics replace the
     trained ones (checked to belong to the same actors).
@@ -22,7 +23,14 @@ def from_checkpoints(
     policies = {name: load_policy(source) for name, source in sources.items()}
     if calibration is not None:
         apply_calibration(policies, calibration)
-    return SelectorPolicy(policies, make_selector(selector))
+    return policies
+
+
+def from_checkpoints(
+    selector: str, sources: Mapping[str, str | Path], *, calibration: Path | None = None
+) -> SelectorPolicy:
+    """The ``selector`` rule over ``load_candidates(sources, calibration=calibration)``."""
+    return SelectorPolicy(load_candidates(sources, calibration=calibration), make_selector(selector))
 
 
 def from_pretrained(selector: str, *, calibrated: bool = True) -> SelectorPolicy:

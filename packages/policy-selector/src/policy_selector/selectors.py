@@ -193,6 +193,21 @@ class OracleSelector(_DecideOnce):
         return Decision(name, f"true occlusion type {kind!r}")
 
 
+class FixedSelector(_DecideOnce):
+    """Always the policy ``name``: one candidate alone, as a baseline for the rules (a grid
+    evaluation runs each candidate so to measure the best any rule could do)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def decide(
+        self, observation: Mapping[str, Any], info: Mapping[str, Any], policies: Mapping[str, Policy]
+    ) -> Decision:
+        if self.name not in policies:
+            raise ValueError(f"FixedSelector: policy {self.name!r} is not among {sorted(policies)}")
+        return Decision(self.name, f"always {self.name!r}")
+
+
 #: Selector name → a factory of it with its settings, for command lines and ``make_selector``.
 #: ``size-gripper`` is the size rule without measured envelopes (for policies that have none).
 SELECTORS: Final[dict[str, Callable[[], Selector]]] = {
