@@ -66,14 +66,17 @@ OcclusionSetting = Literal["ground", "side", "none", "mixed"]
 OCCLUSION_SETTINGS: Final[tuple[OcclusionSetting, ...]] = get_args(OcclusionSetting)
 _GAINS: Final = Gains()
 _WEIGHTS: Final = RewardWeights()
-_WARNINGS: Final = tuple(
-    int(w)
-    for w in (
-        mujoco.mjtWarning.mjWARN_BADQACC,
-        mujoco.mjtWarning.mjWARN_BADQPOS,
-        mujoco.mjtWarning.mjWARN_BADQVEL,
-        mujoco.mjtWarning.mjWARN_BADCTRL,
-    )
+#: The MuJoCo warnings that mean a blow-up, as indices into ``MjData.warning.number``.
+_WARNINGS: Final = np.array(
+    [
+        int(w)
+        for w in (
+            mujoco.mjtWarning.mjWARN_BADQACC,
+            mujoco.mjtWarning.mjWARN_BADQPOS,
+            mujoco.mjtWarning.mjWARN_BADQVEL,
+            mujoco.mjtWarning.mjWARN_BADCTRL,
+        )
+    ]
 )
 #: What a snapshot keeps of MuJoCo's state: enough to continue the physics exactly.
 _SNAPSHOT_STATE: Final = int(mujoco.mjtState.mjSTATE_INTEGRATION)
@@ -544,13 +547,14 @@ class OccludedGraspEnv(GoalEnv):
             mujoco.mj_step1(model, data)
 
     def _warning_counts(self) -> list[int]:
-        return [self.data.warning[w].number for w in _WARNINGS]
+        # One read of MuJoCo's count array (a struct per warning costs ten times as much).
+        return self.data.warning.number[_WARNINGS].tolist()  # type: ignore[no-any-return]
 
     def _blew_up(self, before: list[int]) -> bool:
         """Whether the physics blew up since ``before`` (warning counts); if so, reset it."""
         model, data = self.model, self.data
         after = self._warning_counts()
-        blown = after != before or not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel)))
+        blown = after != before or not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all())
         if blown:
             mujoco.mj_resetData(model, data)
             mujoco.mj_forward(model, data)
