@@ -48,14 +48,12 @@ def _by_seed(summary: dict[str, Any]) -> dict[int, dict[str, Any]]:
 def test_each_rules_episode_is_its_chosen_candidates_episode(result: dict[str, Any]) -> None:
     compared = 0
     for row in result["cells"]:
-        alone = {
-            name: {e["seed"]: e for e in summary["episode_records"]}
-            for name, summary in row["candidates"].items()
-        }
+        alone = {name: _by_seed(summary) for name, summary in row["candidates"].items()}
         for summary in row["selectors"].values():
             for episode in summary["episode_records"]:
                 if episode["chosen"] is not None:
-                    assert episode == alone[episode["chosen"]][episode["seed"]]
+                    same = alone[episode["chosen"]][episode["seed"]]
+                    assert {**episode, "reason": ""} == {**same, "reason": ""}
                     compared += 1
     assert compared >= 4
 
@@ -66,6 +64,8 @@ def test_the_size_rule_gives_up_outside_the_measured_envelope(result: dict[str, 
     assert by_height[0.075]["selectors"]["size"]["chosen"] == {"gave up": 2}
     assert by_height[0.075]["selectors"]["size"]["success_rate"] == 0.0
     assert sum(by_height[0.075]["selectors"]["qvalue"]["chosen"].values()) == 2  # never gives up
+    give_up = by_height[0.075]["selectors"]["size"]["episode_records"][0]["reason"]
+    assert "0.075" in give_up, give_up
 
 
 def test_the_best_of_the_candidates_bounds_every_rule(result: dict[str, Any]) -> None:

@@ -95,7 +95,8 @@ def evaluate_selectors_on_grid(
 
 
 def _summary(scenario: str, episodes: Sequence[SelectorEpisode]) -> dict[str, Any]:
-    """The scenario summary, the ``chosen`` counts, and each episode's seed, choice and outcome."""
+    """The scenario summary, the ``chosen`` counts, and each episode's seed, choice (with the
+    rule's reason: the Q-values, the envelope's verdict) and outcome."""
     chosen = Counter("gave up" if e.chosen is None else e.chosen for e in episodes)
     return {
         **summarize_scenario(scenario, episodes).to_json(),
@@ -104,6 +105,7 @@ def _summary(scenario: str, episodes: Sequence[SelectorEpisode]) -> dict[str, An
             {
                 "seed": e.seed,
                 "chosen": e.chosen,
+                "reason": e.reason,
                 "success": e.success,
                 "lift_success": e.lift_success,
                 "final_reward": e.final_reward,
