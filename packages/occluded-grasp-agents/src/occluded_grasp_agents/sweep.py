@@ -229,11 +229,18 @@ class RunOutcome:
     finished: bool
 
 
+def log_line(message: str) -> None:
+    """Print one whole line and flush it. Why not ``print``: it writes the text and the newline
+    separately, so two seeds' threads logging at once ran their lines together."""
+    sys.stdout.write(message + "\n")
+    sys.stdout.flush()
+
+
 def run_seed(
     out: Path,
     seed: int,
     train_args: Sequence[str],
-    log: Callable[[str], None] = print,
+    log: Callable[[str], None] | None = None,
     child_setup: Callable[[], None] | None = None,
 ) -> RunOutcome:
     """Start, resume or skip one seed's run in ``out/seed-<s>/`` (its output in ``train.log``).
@@ -241,6 +248,7 @@ def run_seed(
     ``child_setup`` runs in the training process before it starts (the Ray tasks use it to
     tie the run's life to theirs).
     """
+    log = log or log_line
     folder = run_folder(out, seed)
     total_steps = requested(train_args).total_steps
     code = 0
@@ -269,7 +277,7 @@ def run_sweep(
     train: bool = True,
     ray_address: str = "",
     ray_retries: int = 3,
-    log: Callable[[str], None] = print,
+    log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) every seed's training, then write the summary and the plot.
 
@@ -279,6 +287,7 @@ def run_sweep(
     them (a sweep stopped early); ``summary.json`` then says so (``complete``) and each seed's
     ``last_eval_steps``.
     """
+    log = log or log_line
     if parallel < 1:
         raise ValueError(f"--parallel {parallel}: must be >= 1")
     if ray_retries < 0:
