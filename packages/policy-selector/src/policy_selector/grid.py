@@ -164,7 +164,7 @@ def format_grid_table(result: Mapping[str, Any]) -> str:
 
 
 def plot_selector_grid(result: Mapping[str, Any], path: Path) -> None:
-    """One heatmap per rule and one for the best of the candidates, side by side."""
+    """One heatmap per rule and one for the best of the candidates, three to a row."""
 
     def panel(rule: str | None) -> dict[str, Any]:
         """The rule's cells (``None``: the best of the candidates) in ``plot_grids``' layout."""
@@ -175,4 +175,4 @@ def plot_selector_grid(result: Mapping[str, Any], path: Path) -> None:
         return {"axes": result["axes"], "lift": result["lift"], "cells": cells}
 
     panels = [(name, panel(name)) for name in result["selectors"]]
-    plot_grids([*panels, (BEST_OF_CANDIDATES, panel(None))], path)
+    plot_grids([*panels, (BEST_OF_CANDIDATES, panel(None))], path, per_row=3)
