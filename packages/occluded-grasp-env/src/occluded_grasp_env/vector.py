@@ -37,7 +37,7 @@ from occluded_grasp_env.env import MAX_EPISODE_STEPS
 from occluded_grasp_env.observation import evaluate, observe, row
 from occluded_grasp_env.registration import make_env
 from occluded_grasp_env.rotations import FloatArray
-from occluded_grasp_env.vector_physics import WorldStepper
+from occluded_grasp_env.vector_physics import WorldStep, WorldStepper
 
 ObsDict = dict[str, FloatArray]
 OBSERVATION_KEYS = ("observation", "achieved_goal", "desired_goal")
@@ -161,13 +161,14 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
                 "reset them first (options={'reset_mask': ...})"
             )
         actions = self._check_actions(actions)
-        errors = self.stepper.step(self.envs, actions)
+        stepped = self.stepper.step(self.envs, actions)
+        errors = [world.physics_error for world in stepped]
         rewards = np.zeros(self.num_envs)
         terminations = np.zeros(self.num_envs, dtype=bool)
         truncations = np.zeros(self.num_envs, dtype=bool)
         infos: dict[str, Any] = {}
         finished: dict[int, tuple[ObsDict, dict[str, Any]]] = {}
-        computed = self._observe_and_evaluate(errors)
+        computed = self._observe_and_evaluate(stepped)
         lifting = [i for i, env in enumerate(self.envs) if not errors[i] and env._lifts_this_step()]
         lifts = dict(zip(lifting, self.stepper.grasp_and_lift(self.envs, lifting), strict=True))
         for i, env in enumerate(self.envs):
@@ -188,17 +189,17 @@ class OccludedGraspVectorEnv(VectorEnv[Any, Any, Any]):
         return self._stack_obs(), rewards, terminations, truncations, infos
 
     def _observe_and_evaluate(
-        self, errors: Sequence[bool]
+        self, stepped: Sequence[WorldStep]
     ) -> list[tuple[ObsDict, float, dict[str, Any]] | None]:
         """Each world's observation, reward and info, batched over the worlds whose physics held
         (``None`` for the others, which report their last good step as a single env does)."""
-        alive = [i for i, error in enumerate(errors) if not error]
+        alive = [i for i, world in enumerate(stepped) if not world.physics_error]
         computed: list[tuple[ObsDict, float, dict[str, Any]] | None] = [None] * self.num_envs
         if not alive:
             return computed
         worlds = [self.envs[i] for i in alive]
         hand_pos, hand_quat, object_pose, seen_pos, seen_quat = (
-            np.stack(part) for part in zip(*(env._poses() for env in worlds), strict=True)
+            np.stack(part) for part in zip(*(stepped[i].poses for i in alive), strict=True)
         )
         goals = np.stack([env._goal for env in worlds])
         obs = observe(hand_pos, hand_quat, object_pose, seen_pos, seen_quat, goals, planar=self._planar)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, NamedTuple, TypeVar
 
 from occluded_grasp_env.grasp import LiftOutcome
 from occluded_grasp_env.rotations import FloatArray
@@ -23,6 +23,14 @@ if TYPE_CHECKING:
     from occluded_grasp_env.env import OccludedGraspEnv
 
 _Result = TypeVar("_Result")
+Poses = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
+
+
+class WorldStep(NamedTuple):
+    """One world's env step: whether its physics blew up, and (if not) its poses."""
+
+    physics_error: bool
+    poses: Poses | None
 
 
 class WorldStepper:
@@ -39,15 +47,18 @@ class WorldStepper:
             self._pool.shutdown()
             self._pool = None
 
-    def step(self, envs: Sequence[OccludedGraspEnv], actions: FloatArray) -> list[bool]:
+    def step(self, envs: Sequence[OccludedGraspEnv], actions: FloatArray) -> list[WorldStep]:
         """Set each env's goal from its action and simulate one env step; per env, whether its
-        physics blew up (then reset, as ``OccludedGraspEnv`` does). The goal is set in the
-        world's task: its Python (under the GIL) overlaps the other threads' physics."""
+        physics blew up (then reset, as ``OccludedGraspEnv`` does) and, if not, what its
+        observation is made of (``OccludedGraspEnv._poses``). Both the goal and the poses are
+        made in the world's task: their Python (under the GIL) overlaps the other threads'
+        physics instead of running after all of it."""
         action_of = {id(env): action for env, action in zip(envs, actions, strict=True)}
 
-        def step_world(env: OccludedGraspEnv) -> bool:
+        def step_world(env: OccludedGraspEnv) -> WorldStep:
             env._begin_step(action_of[id(env)])
-            return env._simulate(env.ticks_per_step)
+            error = env._simulate(env.ticks_per_step)
+            return WorldStep(error, None if error else env._poses())
 
         return self._map(step_world, list(envs))
 
