@@ -101,3 +101,17 @@ def test_command_line_writes_json(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert written["scenario"] == "side" and written["selectors"] == ["oracle"]
     assert written["cells"][0]["selectors"]["oracle"]["chosen"] == {"side": 1}
     assert "side alone" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--grid", "object_size_z"], "expected NAME=V1,V2"),
+        (["--grid", "object_size_z=0.05", "--num-envs", "0"], "--num-envs 0: must be >= 1"),
+        (["--grid", "object_size_z=0.05", "--env-kwargs", "[1]"], "--env-kwargs must be a JSON object"),
+    ],
+)
+def test_command_line_errors(extra: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["grid", "--scenario", "ground", *extra])
+    assert message in capsys.readouterr().err

@@ -186,16 +186,27 @@ def _demo(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     return 0
 
 
-def _evaluate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+def _check_env_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """``--env-kwargs`` and ``--num-envs``, shared by ``evaluate`` and ``grid``."""
     if not isinstance(args.env_kwargs, dict):
         parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
     if args.num_envs < 1:
         parser.error(f"--num-envs {args.num_envs}: must be >= 1")
-    if args.num_envs > 1 and args.video is not None:
-        parser.error("--num-envs > 1 cannot record --video (the vector env does not render)")
+
+
+def _sources_and_calibration(args: argparse.Namespace) -> tuple[dict[str, str], Path | None]:
+    """The pair's sources and the critics the Q-value rule will read (printed)."""
     sources = {"ground": args.ground, "side": args.side}
     calibration = resolve_calibration(args.calibration, sources)
     print(f"critics: {describe_calibration(calibration)}")
+    return sources, calibration
+
+
+def _evaluate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    _check_env_options(parser, args)
+    if args.num_envs > 1 and args.video is not None:
+        parser.error("--num-envs > 1 cannot record --video (the vector env does not render)")
+    sources, calibration = _sources_and_calibration(args)
     policy = from_checkpoints(args.selector, sources, calibration=calibration)
     summaries, episodes = [], {}
     for scenario in args.scenario:
@@ -227,14 +238,9 @@ def _evaluate(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
 
 def _grid(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    if not isinstance(args.env_kwargs, dict):
-        parser.error(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
-    if args.num_envs < 1:
-        parser.error(f"--num-envs {args.num_envs}: must be >= 1")
+    _check_env_options(parser, args)
     grid = Grid.parse(args.grid)
-    sources = {"ground": args.ground, "side": args.side}
-    calibration = resolve_calibration(args.calibration, sources)
-    print(f"critics: {describe_calibration(calibration)}")
+    sources, calibration = _sources_and_calibration(args)
     policies = load_candidates(sources, calibration=calibration)
     result = evaluate_selectors_on_grid(
         policies,
