@@ -34,6 +34,7 @@ nav:
   - Experiments:
       - experiments/index.md
       - Experiment journal: experiments/journal.md
+      - Reliability levers: experiments/levers.md
       - Speed of the training loop: experiments/speed.md
 markdown_extensions:
   - admonition
