@@ -24,22 +24,14 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 ONE_RUN = """
-import json, sys, time
+import json, sys
 sys.path.insert(0, {benchmarks!r})
 import gymnasium
 import occluded_grasp_env
-from bench_vector import push_actions
+from bench_vector import run
 env = gymnasium.make_vec("OccludedGrasp-Ground-v1", num_envs=16, vectorization_mode="vector_entry_point",
                          num_threads={threads})
-obs, _ = env.reset(seed=0)
-obs, *_ = env.step(push_actions(obs, 0, 16))  # untimed: loads the compiled control loop
-elapsed = 0.0
-for step in range({steps}):
-    actions = push_actions(obs, step, 16)
-    start = time.perf_counter()
-    obs, *_ = env.step(actions)
-    elapsed += time.perf_counter() - start
-print(json.dumps({{"steps_per_s": {steps} * 16 / elapsed, "package": occluded_grasp_env.__file__}}))
+print(json.dumps({{"steps_per_s": run(env, {steps}, 16), "package": occluded_grasp_env.__file__}}))
 """
 
 
