@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+import gymnasium
 import numpy as np
 import pytest
 
@@ -82,13 +83,86 @@ def test_state_round_trips_through_json() -> None:
     assert other.propose() == adr.propose()  # same RNG stream
 
 
-@pytest.mark.parametrize("name", ["multigrasp", "physics"])
-def test_shipped_configs_load_against_the_env_ranges(name: str) -> None:
+#: Each shipped config and the task whose Table I ranges it starts from.
+SHIPPED_TASKS = {
+    "multigrasp": "ground",
+    "physics": "ground",
+    "robust-ground": "ground",
+    "robust-side": "side",
+}
+
+
+@pytest.mark.parametrize(("name", "task"), sorted(SHIPPED_TASKS.items()))
+def test_shipped_configs_load_against_the_env_ranges(name: str, task: str) -> None:
     config = load_adr_config(name)
-    adr = ADR(config, Randomization())
+    adr = ADR(config, default_randomization(task))  # type: ignore[arg-type]
     assert len(adr.boundaries) == len(config["boundaries"]) >= 2
     if name == "multigrasp":
         assert adr.ranges()["goal"] == (1.5, 1.5)
+
+
+def _expanded_to_targets(adr: ADR) -> int:
+    """Score every boundary's trials at 1.0 until all are finished; returns the expansions."""
+    for _ in range(1000):
+        open_ = [i for i, b in enumerate(adr.boundaries) if not b.finished]
+        if not open_:
+            return adr.expansions
+        for i in open_:
+            adr.record(Trial(boundary=i, episodes=adr.trial_episodes), 1.0)
+    raise AssertionError("boundaries did not finish")
+
+
+@pytest.mark.parametrize("name", ["robust-ground", "robust-side"])
+def test_robust_configs_reach_the_wide_ranges_step_by_step(name: str) -> None:
+    task = SHIPPED_TASKS[name]
+    adr = ADR(load_adr_config(name), default_randomization(task))  # type: ignore[arg-type]
+    assert adr.ranges()["object_size_z"] == ((0.05, 0.05) if task == "ground" else (0.06, 0.06))
+    expansions = _expanded_to_targets(adr)
+    ranges = adr.ranges()
+    assert ranges["object_size_z"] == pytest.approx((0.04, 0.075))
+    assert ranges["object_pos_noise"] == pytest.approx((0.0, 0.005))
+    assert ranges["object_ori_noise"] == pytest.approx((0.0, 0.05))
+    if task == "ground":
+        assert ranges["object_size_y"] == pytest.approx((0.15, 0.30))
+        assert ranges["object_size_x"] == pytest.approx((0.14, 0.16))
+    else:
+        assert ranges["object_size_x"] == pytest.approx((0.04, 0.075))
+        assert "object_size_y" not in ranges  # the Side box keeps its length
+    # one expansion per step; the last step of a boundary is clipped at its target
+    assert expansions > len(adr.boundaries)
+
+
+@pytest.mark.parametrize("name", ["robust-ground", "robust-side"])
+def test_the_env_sets_up_every_corner_of_a_robust_config(name: str) -> None:
+    """Each boundary's target as the whole range (what a trial runs): the box fits the bin and
+    rests on its floor, and the observation is finite."""
+    task = SHIPPED_TASKS[name]
+    adr = ADR(load_adr_config(name), default_randomization(task))  # type: ignore[arg-type]
+    _expanded_to_targets(adr)
+    env = gymnasium.make(f"OccludedGrasp-{task.capitalize()}-v1")
+    try:
+        for index, boundary in enumerate(adr.boundaries):
+            if not boundary.param.startswith("object_size"):
+                continue
+            env.unwrapped.randomization.set_range(boundary.param, boundary.target, boundary.target)
+            obs, info = env.reset(seed=index)
+            axis = "xyz".index(boundary.param[-1])
+            assert info["object_size"][axis] == pytest.approx(boundary.target)
+            assert all(np.isfinite(part).all() for part in obs.values())
+            size, pose = info["object_size"], info["object_pose"]
+            assert pose[2] == pytest.approx(info["floor_z"] + size[2] / 2, abs=2e-3)  # on the floor
+            assert pose[0] == pytest.approx(info["wall_x"] - size[0] / 2, abs=2e-3)  # against the wall
+            env.unwrapped.randomization.set_range(boundary.param, boundary.start, boundary.start)
+    finally:
+        env.close()
+
+
+def test_a_config_for_another_box_is_refused_naming_the_boundary() -> None:
+    # the Ground box's length range (0.14-0.16 m) would move the Side box's 0.06 m end inwards
+    with pytest.raises(
+        ValueError, match=r"object_size_x_low: target 0.14 lies inside the env's low end 0.06"
+    ):
+        ADR(load_adr_config("physics"), default_randomization("side"))
 
 
 def test_the_multigrasp_config_never_moves_a_boundary_back() -> None:
@@ -120,7 +194,9 @@ def test_bad_config_files_are_rejected(tmp_path: Path, change: dict[str, Any], m
 
 
 def test_unknown_adr_name_lists_the_choices() -> None:
-    with pytest.raises(ValueError, match=r"not one of \['none', 'multigrasp', 'physics'\]"):
+    with pytest.raises(
+        ValueError, match=r"not one of \['none', 'multigrasp', 'physics', 'robust-ground', 'robust-side'\]"
+    ):
         load_adr_config("harder")
 
 

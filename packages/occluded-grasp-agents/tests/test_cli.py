@@ -90,7 +90,10 @@ def test_help_lists_the_options(
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--out", "X", "--adr", "harder"], "not one of ['none', 'multigrasp', 'physics']"),
+        (
+            ["--out", "X", "--adr", "harder"],
+            "not one of ['none', 'multigrasp', 'physics', 'robust-ground', 'robust-side']",
+        ),
         (["--out", "X", "--batch-size", "0"], "batch_size=0 must be > 0"),
         (["--out", "X", "--target-entropy-per-dim", "1"], "must be finite and < ln 2 = 0.6931"),
         (["--out", "X", "--loss-function", "huber"], "allowed: ['l2', 'l1', 'smooth_l1']"),

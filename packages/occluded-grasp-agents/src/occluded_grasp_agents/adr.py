@@ -25,7 +25,7 @@ import numpy as np
 
 from occluded_grasp_env import Randomization
 
-BUILTIN = ("multigrasp", "physics")
+BUILTIN = ("multigrasp", "physics", "robust-ground", "robust-side")
 _TOL = 1e-9
 
 
@@ -75,6 +75,7 @@ class ADR:
             boundary = Boundary(entry["param"], entry["side"], float(entry["target"]), float(entry["step"]))
             current = getattr(randomization.get_range(boundary.param), boundary.side)
             boundary.start = boundary.value = float(current)
+            _check_target_outwards(boundary)
             boundary.scores = deque(maxlen=self.buffer_length)
             self.boundaries.append(boundary)
         self.rng = np.random.default_rng(seed)
@@ -165,6 +166,19 @@ class ADR:
         return {b.name: b.value for b in self.boundaries}
 
 
+def _check_target_outwards(boundary: Boundary) -> None:
+    """Refuse a boundary whose target lies inside the env's range: it would move the range's
+    end inwards, past its other end (e.g. the Ground box's 0.14 m length on the 0.06 m Side box)."""
+    if (boundary.target - boundary.start) * math.copysign(1.0, boundary.step) < 0 and not _close(
+        boundary.target, boundary.start
+    ):
+        raise ValueError(
+            f"ADR boundary {boundary.name}: target {boundary.target:g} lies inside the env's "
+            f"{boundary.side} end {boundary.start:g} (its step {boundary.step:g} moves outwards); "
+            "this config does not fit this env's ranges"
+        )
+
+
 class RoundHolder(Protocol):
     """Where the running round is kept (``Progress`` in training)."""
 
@@ -229,7 +243,8 @@ class Rounds:
 
 
 def load_adr_config(name_or_path: str) -> dict[str, Any]:
-    """A shipped config by name (``multigrasp``, ``physics``) or a JSON file of the same form."""
+    """A shipped config by name (``multigrasp``, ``physics``, ``robust-ground``, ``robust-side``)
+    or a JSON file of the same form."""
     if name_or_path in BUILTIN:
         text = (resources.files("occluded_grasp_agents") / "adr_configs" / f"{name_or_path}.json").read_text()
         source = f"built-in ADR config {name_or_path!r}"

@@ -104,7 +104,11 @@ class TrainConfig:
     buffer_size: int = _f(
         100_000, "replay buffer capacity in transitions (allocated up front, saved in checkpoints)"
     )
-    adr: str = _f("none", "automatic domain randomization: none, multigrasp, physics or a JSON file")
+    adr: str = _f(
+        "none",
+        "automatic domain randomization: none, multigrasp, physics, robust-ground, robust-side "
+        "or a JSON file",
+    )
     adr_trials: str = _f(
         "stochastic",
         "actions in ADR trial episodes: stochastic (the training actions, as in the original) or "
