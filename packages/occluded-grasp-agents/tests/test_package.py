@@ -3,6 +3,7 @@ from importlib import metadata, resources
 import pytest
 
 import occluded_grasp_agents
+from occluded_grasp_agents.adr import BUILTIN
 
 
 def test_version_matches_distribution() -> None:
@@ -15,7 +16,7 @@ def test_installed_as_a_wheel_with_its_type_marker() -> None:
         pytest.skip("editable install: nox -s tests checks the wheel")
     assert "site-packages" in str(resources.files("occluded_grasp_agents"))
     assert (resources.files("occluded_grasp_agents") / "py.typed").is_file()
-    for name in ("multigrasp", "physics"):
+    for name in BUILTIN:
         assert (resources.files("occluded_grasp_agents") / "adr_configs" / f"{name}.json").is_file()
 
 
