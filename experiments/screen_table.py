@@ -2,7 +2,8 @@
 
     python experiments/screen_table.py docs/results/recipes/NAME/seed-0 [...] [--label NAME=LABEL ...]
 
-Columns: env steps logged, evaluations (success), first and count of successful training
+Columns: env steps logged, evaluations (success; with ``--actor-ema``, the averaged actor's,
+then the live actor's on the same episodes), first and count of successful training
 episodes that began at the task's start, best mean final reward of an evaluation, and, where
 the run used the start-state curriculum, the share of restarted training episodes (and how many
 of them succeeded; logs from before the per-episode flag are realigned, see ``row``), and the
@@ -57,10 +58,15 @@ def row(run: Path, label: str) -> str:
     restarted_successes = sum(1 for s, v in train if v > 0 and was_restarted.get(s, False))
     best = max(rewards, key=lambda r: r[1]) if rewards else None
     series = ", ".join(f"{100 * v:.0f}" for _, v in evals)
+    live = read_csv(run, "eval/live_success_rate")
+    if live:
+        by_step = dict(live)  # logged from the step a run started logging it; a dash before
+        aligned = (f"{100 * by_step[step]:.0f}" if step in by_step else "–" for step, _ in evals)
+        series += " % (live actor: " + ", ".join(aligned) + ")"
     cells = [
         label,
         f"{steps:,}",
-        f"{series} %" if evals else "—",
+        (series if live else f"{series} %") if evals else "—",
         f"{successes[0]:,}" if successes else "none",
         str(len(successes)),
         f"{best[1]:.2f} ({best[0] // 1000}k)" if best else "—",
