@@ -57,16 +57,15 @@ def row(run: Path, label: str) -> str:
     successes = [s for s, v in train if v > 0 and not was_restarted.get(s, False)]
     restarted_successes = sum(1 for s, v in train if v > 0 and was_restarted.get(s, False))
     best = max(rewards, key=lambda r: r[1]) if rewards else None
-    series = ", ".join(f"{100 * v:.0f}" for _, v in evals)
-    live = read_csv(run, "eval/live_success_rate")
+    series = ", ".join(f"{100 * v:.0f}" for _, v in evals) + " %"
+    live = dict(read_csv(run, "eval/live_success_rate"))  # from the step a run began logging it
     if live:
-        by_step = dict(live)  # logged from the step a run started logging it; a dash before
-        aligned = (f"{100 * by_step[step]:.0f}" if step in by_step else "–" for step, _ in evals)
-        series += " % (live actor: " + ", ".join(aligned) + ")"
+        aligned = (f"{100 * live[step]:.0f}" if step in live else "–" for step, _ in evals)
+        series += " (live actor: " + ", ".join(aligned) + ")"
     cells = [
         label,
         f"{steps:,}",
-        (series if live else f"{series} %") if evals else "—",
+        series if evals else "—",
         f"{successes[0]:,}" if successes else "none",
         str(len(successes)),
         f"{best[1]:.2f} ({best[0] // 1000}k)" if best else "—",

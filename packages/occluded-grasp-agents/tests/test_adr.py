@@ -134,11 +134,10 @@ def test_robust_configs_reach_the_wide_ranges_step_by_step(name: str) -> None:
 
 @pytest.mark.parametrize("name", ["robust-ground", "robust-side"])
 def test_the_env_sets_up_every_corner_of_a_robust_config(name: str) -> None:
-    """Each boundary's target as the whole range (what a trial runs): the box fits the bin and
-    rests on its floor, and the observation is finite."""
+    """Each box-size boundary's target as the whole range (what a trial runs): the box rests on
+    the floor against the wall, and the observation is finite."""
     task = SHIPPED_TASKS[name]
     adr = ADR(load_adr_config(name), default_randomization(task))  # type: ignore[arg-type]
-    _expanded_to_targets(adr)
     env = gymnasium.make(f"OccludedGrasp-{task.capitalize()}-v1")
     try:
         for index, boundary in enumerate(adr.boundaries):

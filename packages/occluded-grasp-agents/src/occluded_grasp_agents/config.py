@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from occluded_grasp_agents.adr import BUILTIN
 from occluded_grasp_agents.devices import check_device_name
 from occluded_grasp_agents.ray_support import check_ray_address
 
@@ -106,8 +107,7 @@ class TrainConfig:
     )
     adr: str = _f(
         "none",
-        "automatic domain randomization: none, multigrasp, physics, robust-ground, robust-side "
-        "or a JSON file",
+        f"automatic domain randomization: none, {', '.join(BUILTIN)} or a JSON file",
     )
     adr_trials: str = _f(
         "stochastic",
