@@ -37,20 +37,27 @@ def wall_minutes(run: Path) -> str:
     return f"{evaluations[-1]['wall_seconds'] / 60:.1f}" if evaluations else "—"
 
 
+def restart_flags(run: Path) -> list[tuple[int, float]]:
+    """Per logged training episode, 1.0 if it began from a restart state (the start-state
+    curriculum), else 0.0; empty for a run without the curriculum."""
+    restarted = read_csv(run, "train/train_episode_restarted")
+    if restarted:
+        return restarted
+    # Logs written before the trainer logged each episode's own flag: ``train_restarted`` of
+    # batch b is the flag of the episode that began after it, b + 1 (the collector had already
+    # reset the env). Shifted back; the first episode's flag is unknown (counted as a start
+    # from the task's start).
+    older = read_csv(run, "train/train_restarted")
+    return [(step, 0.0) for step, _ in older[:1]] + [
+        (step, value) for (step, _), (_, value) in zip(older[1:], older[:-1], strict=True)
+    ]
+
+
 def row(run: Path, label: str) -> str:
     evals = read_csv(run, "eval/success_rate")
     rewards = read_csv(run, "eval/mean_final_reward")
     train = read_csv(run, "train/train_success")
-    restarted = read_csv(run, "train/train_episode_restarted")
-    if not restarted:
-        # Logs written before the trainer logged each episode's own flag: ``train_restarted``
-        # of batch b is the flag of the episode that began after it, b + 1 (the collector had
-        # already reset the env). Shifted back; the first episode's flag is unknown (counted
-        # as a start from the task's start).
-        older = read_csv(run, "train/train_restarted")
-        restarted = [(step, 0.0) for step, _ in older[:1]] + [
-            (step, value) for (step, _), (_, value) in zip(older[1:], older[:-1], strict=True)
-        ]
+    restarted = restart_flags(run)
     steps = max((s for s, _ in train), default=0)
     # With the curriculum, count the episodes that started from the task's start (one per batch).
     was_restarted = {s: v > 0 for s, v in restarted}
