@@ -4,13 +4,13 @@
 
 For each evaluation: the share of the training episodes that began at the task's start and
 ended in success over the interval before it (what the sampling actor achieves), and the
-evaluation's success (the deterministic actor on 20 held-out seeds). Then, over the
+evaluation's success (the deterministic actor on the run's held-out evaluation seeds). Then, over the
 evaluations from ``--from-step`` on, how far consecutive values move: the mean absolute change
 from one evaluation to the next, for each series, beside what sampling alone would give if the
 success probability held still at the series' mean (``sampling_change``). A deterministic actor
 that follows what the sampling actor has learnt moves about as much as its sampling noise; one
-that swings far more is flipping between behaviours that the training share averages over. Assumes one
-training episode per logged batch (``--num-envs 1``), as ``screen_table.py``.
+that swings far more flips on something the training share averages over. Assumes one training
+episode per logged batch (``--num-envs 1``), as ``screen_table.py``.
 """
 
 from __future__ import annotations
