@@ -67,13 +67,19 @@ def test_torch_twin_matches_numpy() -> None:
     floor = np.array([i["floor_z"] for i in infos])
     wall = np.array([i["wall_x"] for i in infos])
     counts = np.array([i["wall_penalty"] for i in infos])
-    ref = reward_terms(achieved, desired, obj, floor, wall, counts)
+    achieved[:8] = desired[:8]  # some successes, so that the miss penalty is 0 somewhere
+    weights = RewardWeights(miss_penalty=1.5)
+    ref = reward_terms(achieved, desired, obj, floor, wall, counts, weights)
+    assert 0 < ref["is_success"].sum() < len(achieved)
     for dtype, tol in ((torch.float64, 1e-10), (torch.float32, 1e-4)):
         out = reward_terms_torch(
             *(torch.as_tensor(x, dtype=dtype) for x in (achieved, desired, obj, floor, wall)),
             torch.as_tensor(counts),
+            weights=weights,
         )
-        for key in ("reward", "pose_reward", "occlusion_penalty", "pos_diff_m", "rot_diff_rad"):
+        assert out["miss_penalty"].dtype == dtype
+        keys = ("reward", "pose_reward", "occlusion_penalty", "miss_penalty", "pos_diff_m", "rot_diff_rad")
+        for key in keys:
             np.testing.assert_allclose(
                 out[key].numpy(), ref[key], atol=tol * max(1.0, np.abs(ref[key]).max())
             )
@@ -157,6 +163,25 @@ def test_reward_weights_are_used() -> None:
     assert info["occlusion_penalty"] == pytest.approx(-3.167 / 200, abs=1e-3)
     with pytest.raises(ValueError, match="beta"):
         RewardWeights(beta=-1.0)
+
+
+def test_miss_penalty_charges_exactly_the_steps_that_miss() -> None:
+    achieved, desired, infos = _random_transitions(64, 3)
+    achieved[:8] = desired[:8]
+    geometry = {k: np.stack([i[k] for i in infos]) for k in infos[0]}
+    plain = reward_terms(achieved, desired, **geometry)
+    charged = reward_terms(achieved, desired, **geometry, weights=RewardWeights(miss_penalty=1.5))
+    success = plain["is_success"]
+    assert 0 < success.sum() < len(success)
+    np.testing.assert_array_equal(charged["is_success"], success)
+    np.testing.assert_array_equal(charged["miss_penalty"], np.where(success, 0.0, -1.5))
+    np.testing.assert_allclose(charged["reward"], plain["reward"] + np.where(success, 0.0, -1.5))
+    np.testing.assert_array_equal(plain["miss_penalty"], 0.0)
+    env = make(miss_penalty=1.5).unwrapped
+    assert env.weights.miss_penalty == 1.5
+    np.testing.assert_allclose(env.compute_reward(achieved, desired, infos), charged["reward"], atol=1e-12)
+    with pytest.raises(ValueError, match=r"miss_penalty=-1\.0"):
+        RewardWeights(miss_penalty=-1.0)
 
 
 def test_missing_geometry_names_the_fix() -> None:

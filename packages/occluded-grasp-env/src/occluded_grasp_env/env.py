@@ -116,10 +116,11 @@ class OccludedGraspEnv(GoalEnv):
 
     ## Rewards
 
-    ``−(alpha1·d_pos + alpha2·d_rot) + P`` with the grip-site distance ``d_pos`` (m), the rotation
-    angle ``d_rot`` (rad) and the occlusion penalty ``P = beta·mean_k min(0, z_k − floor,
-    wall − x_k)`` over six points of the goal gripper placed on the box. Always ≤ 0. The wall
-    term applies where ``wall_penalty`` says (by default Side and None, not Ground: see below).
+    ``−(alpha1·d_pos + alpha2·d_rot) + P − miss_penalty·[not is_success]`` with the grip-site
+    distance ``d_pos`` (m), the rotation angle ``d_rot`` (rad) and the occlusion penalty
+    ``P = beta·mean_k min(0, z_k − floor, wall − x_k)`` over six points of the goal gripper placed
+    on the box. Always ≤ 0. The wall term applies where ``wall_penalty`` says (by default Side
+    and None, not Ground: see below); ``miss_penalty`` is 0 unless set.
     ``compute_reward`` recomputes it in batch from the transition's ``info``.
 
     ## Starting State
@@ -155,7 +156,9 @@ class OccludedGraspEnv(GoalEnv):
     * ``object_size``: full extents ``(x, y, z)`` or per-axis ``(min, max)`` ranges.
       ``wall_gap``: metres or a ``(min, max)`` range. ``joint_noise``: std in rad.
       ``randomization``: a ``Randomization`` or a mapping of range overrides.
-    * ``alpha1``, ``alpha2``, ``beta``: reward weights. ``wall_penalty``: whether the penalty
+    * ``alpha1``, ``alpha2``, ``beta``: reward weights. ``miss_penalty``: charged on every step
+      that is not a success (0, the original's), so ending inside the thresholds pays a step
+      more than ending just outside. ``wall_penalty``: whether the penalty
       charges goal-gripper points beyond the far wall; ``None`` (default) decides per occlusion
       type as the original code did: off for ``"ground"`` (the paper's code, where a box tipped
       up against the wall is grasped with one finger over the wall), on for ``"side"`` and
@@ -197,6 +200,7 @@ class OccludedGraspEnv(GoalEnv):
         alpha1: float = _WEIGHTS.alpha1,
         alpha2: float = _WEIGHTS.alpha2,
         beta: float = _WEIGHTS.beta,
+        miss_penalty: float = _WEIGHTS.miss_penalty,
         wall_penalty: bool | None = None,
         horizon: int = MAX_EPISODE_STEPS,
         lift_at_end: bool = False,
@@ -239,7 +243,7 @@ class OccludedGraspEnv(GoalEnv):
         self.horizon = horizon
         self.osc_kinematics = osc_kinematics
         self.lift_at_end = bool(lift_at_end)
-        self.weights = RewardWeights(alpha1=alpha1, alpha2=alpha2, beta=beta)
+        self.weights = RewardWeights(alpha1=alpha1, alpha2=alpha2, beta=beta, miss_penalty=miss_penalty)
         self.wall_penalty = None if wall_penalty is None else bool(wall_penalty)
         self.controller = OperationalSpaceController(
             controller,

@@ -1,11 +1,16 @@
 """The task reward of the original code (``og_env.py::compute_rewards``), batched over any leading dimensions.
 
-``r = −(α1·d_pos + α2·d_rot) + P``: a dense pose term between the achieved and desired grasp
-(grip-site distance in metres, rotation angle in radians) and an occlusion penalty ``P ≤ 0`` that
+``r = −(α1·d_pos + α2·d_rot) + P − M·[not success]``: a dense pose term between the achieved and
+desired grasp (grip-site distance in metres, rotation angle in radians), an occlusion penalty ``P ≤ 0`` that
 charges the *goal* gripper, placed on the box as it is now, for reaching below the bin floor and,
 where the transition's ``wall_penalty`` is set, beyond the far wall. Everything is a function of
 the transition's own data (goal poses, box pose, floor height, wall position and whether the wall
 counts), so relabelled goals get the reward the env would have given.
+
+``M`` (``miss_penalty``, 0 in the original) charges every step that is not a success by a fixed
+amount. The dense term's slope is the same at 2.9 cm as at 20 cm, so a policy that ends just
+inside the success thresholds earns hardly more than one just outside; a step at the threshold
+makes the margin worth having.
 
 The wall counts for the Side and None tasks (the DeepRob code's penalty) and not for Ground (the
 original paper's code): a box tipped up to stand against the wall sticks out above it, and the
@@ -60,9 +65,10 @@ class RewardWeights:
     beta: float = 200.0  #: per metre of mean marker intrusion
     success_distance: float = 0.03  #: m
     success_angle: float = math.radians(10.0)  #: rad
+    miss_penalty: float = 0.0  #: per step that is not a success
 
     def __post_init__(self) -> None:
-        for name in ("alpha1", "alpha2", "beta", "success_distance", "success_angle"):
+        for name in ("alpha1", "alpha2", "beta", "success_distance", "success_angle", "miss_penalty"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name}={value!r} must be a finite number >= 0")
@@ -90,8 +96,8 @@ def reward_terms(
     ``wall_penalty`` (bool) says per transition whether points beyond ``wall_x`` are charged.
 
     Returns:
-        ``reward``, ``pose_reward``, ``occlusion_penalty``, ``pos_diff_m``, ``rot_diff_rad`` and
-        ``is_success`` (bool), each of the batch shape.
+        ``reward``, ``pose_reward``, ``occlusion_penalty``, ``miss_penalty`` (``−M`` or 0),
+        ``pos_diff_m``, ``rot_diff_rad`` and ``is_success`` (bool), each of the batch shape.
     """
     achieved = np.asarray(achieved_goal, dtype=np.float64)
     desired = np.asarray(desired_goal, dtype=np.float64)
@@ -111,10 +117,12 @@ def reward_terms(
     penalty = weights.beta * np.mean(np.minimum(below_floor, beyond_wall), axis=-1)
 
     success = (penalty == 0.0) & (pos_diff < weights.success_distance) & (rot_diff < weights.success_angle)
+    miss = np.where(success, 0.0, -weights.miss_penalty)
     return {
-        "reward": pose_reward + penalty,
+        "reward": pose_reward + penalty + miss,
         "pose_reward": pose_reward,
         "occlusion_penalty": penalty,
+        "miss_penalty": miss,
         "pos_diff_m": pos_diff,
         "rot_diff_rad": rot_diff,
         "is_success": success,

@@ -64,10 +64,12 @@ def reward_terms_torch(
     beyond_wall = torch.where(wall_penalty[..., None], beyond_wall, torch.zeros_like(beyond_wall))
     penalty = weights.beta * torch.minimum(below_floor, beyond_wall).mean(dim=-1)
     success = (penalty == 0.0) & (pos_diff < weights.success_distance) & (rot_diff < weights.success_angle)
+    miss = torch.where(success, pose_reward.new_zeros(()), pose_reward.new_tensor(-weights.miss_penalty))
     return {
-        "reward": pose_reward + penalty,
+        "reward": pose_reward + penalty + miss,
         "pose_reward": pose_reward,
         "occlusion_penalty": penalty,
+        "miss_penalty": miss,
         "pos_diff_m": pos_diff,
         "rot_diff_rad": rot_diff,
         "is_success": success,
