@@ -10,7 +10,8 @@ counts), so relabelled goals get the reward the env would have given.
 ``M`` (``miss_penalty``, 0 in the original) charges every step that is not a success by a fixed
 amount. The dense term's slope is the same at 2.9 cm as at 20 cm, so a policy that ends just
 inside the success thresholds earns hardly more than one just outside; a step at the threshold
-makes the margin worth having.
+makes the margin worth having. It stays off by default: on Ground, 1.5 made two seeds learn
+less, not more (``docs/experiments/journal.md``).
 
 The wall counts for the Side and None tasks (the DeepRob code's penalty) and not for Ground (the
 original paper's code): a box tipped up to stand against the wall sticks out above it, and the
