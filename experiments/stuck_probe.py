@@ -20,6 +20,7 @@ from typing import Any
 import gymnasium
 import mujoco
 import numpy as np
+from policy_probe import SEED_BASE
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.io import write_json
@@ -27,9 +28,7 @@ from occluded_grasp_agents.policy import LoadedPolicy, load_policy
 from occluded_grasp_env.env import MAX_EPISODE_STEPS
 from occluded_grasp_env.reward import grip_site
 
-SEED_BASE = 3_000_000
 GRIPPER_BODIES = ("hand", "left_finger", "right_finger")
-ARM_JOINTS = 7
 
 
 def gripper_contacts(model: mujoco.MjModel, data: mujoco.MjData) -> list[str]:
@@ -55,20 +54,19 @@ def probe(policy_dir: Path, episodes: int, window: int) -> list[dict[str, Any]]:
 def episode_end(
     policy: LoadedPolicy, env: gymnasium.Env[Any, Any], episode: int, window: int
 ) -> dict[str, Any]:
-    model, data = env.unwrapped.model, env.unwrapped.data  # type: ignore[attr-defined]
+    model, data, ids = env.unwrapped.model, env.unwrapped.data, env.unwrapped.ids  # type: ignore[attr-defined]
     obs, _ = env.reset(seed=SEED_BASE + episode)
     sites, action = [], np.zeros(0)
     info: dict[str, Any] = {}
     for _ in range(MAX_EPISODE_STEPS):
         action = policy.act(obs)
         obs, _, _, _, info = env.step(action)
-        sites.append(data.site("grip_site").xpos.copy())
+        sites.append(data.site_xpos[ids.grip_site].copy())
     error = grip_site(obs["desired_goal"]) - grip_site(obs["achieved_goal"])
-    joints = data.qpos[:ARM_JOINTS]
-    low, high = model.jnt_range[:ARM_JOINTS].T
-    margins = np.minimum(joints - low, high - joints)
+    joints = data.qpos[ids.arm_qpos]
+    margins = np.minimum(joints - ids.arm_joint_low, ids.arm_joint_high - joints)
     closest = int(np.argmin(margins))
-    row = {
+    return {
         "episode": episode,
         "final_action": np.round(action, 3).tolist(),
         "site_motion_cm": float(100 * np.linalg.norm(sites[-1] - sites[-1 - window])),
@@ -80,7 +78,6 @@ def episode_end(
         "closest_joint": closest + 1,
         "joint_margin_rad": float(margins[closest]),
     }
-    return row
 
 
 def main() -> None:
