@@ -338,14 +338,25 @@ def test_goal_states_seed_the_curriculum_so_training_sees_successes(tmp_path: Pa
         ValueError, match=r"restart_goal_share=0.5 must be in \[0, 1\] and needs restart_goal_states > 0"
     ):
         tiny_config(restart_prob=0.5, restart_goal_share=0.5).validate()
+    with pytest.raises(
+        ValueError, match=r"restart_goal_walks=3 must be >= 0 and needs restart_goal_states > 0"
+    ):
+        tiny_config(restart_prob=0.5, restart_goal_walks=3).validate()
 
 
 def test_the_curriculum_runs_on_the_vector_env_and_resumes_bit_for_bit(tmp_path: Path) -> None:
-    settings = {"num_envs": 2, "restart_prob": 0.5, "restart_goal_states": 2, "restart_goal_share": 1.0}
+    settings = {
+        "num_envs": 2,
+        "restart_prob": 0.5,
+        "restart_goal_states": 2,
+        "restart_goal_share": 1.0,
+        "restart_goal_walks": 1,
+    }
     full = train(tmp_path / "full", total_steps=240, **settings)
     train(tmp_path / "split", total_steps=160, **settings)
     resumed = train(tmp_path / "split", resume=True, total_steps=240, **settings)
     assert isinstance(full.curriculum, VectorRestartFromVisited)
+    assert len(full.curriculum.archive[GOAL_CELL]) == 4  # two goal states, one walk from each
     assert full.curriculum.state_dict() == resumed.curriculum.state_dict()  # type: ignore[union-attr]
     scalars = tmp_path / "full" / "logs" / "csv" / "scalars" / "train"
     flags = [

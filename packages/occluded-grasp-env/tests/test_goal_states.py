@@ -17,6 +17,7 @@ from occluded_grasp_env.goal_states import (
     ground_goal_snapshots,
     leaning_box_pose,
     place_goal_grasp,
+    walked_goal_snapshots,
 )
 
 
@@ -103,6 +104,37 @@ def test_a_goal_share_draws_the_goal_cell_for_that_fraction_of_restarts() -> Non
         goal_starts += np.array_equal(env.unwrapped.snapshot().physics, goal_physics)  # type: ignore[attr-defined]
     assert 160 <= restarted <= 200  # Binomial(200, 0.9)
     assert 0.12 * restarted <= goal_starts <= 0.40 * restarted  # about a quarter of the restarts
+
+
+def test_walked_goal_states_leave_the_grasp_and_are_the_same_every_time() -> None:
+    env = make("OccludedGrasp-Ground-v1")
+    scene = env.unwrapped
+    goals = ground_goal_snapshots(scene, 2)  # type: ignore[arg-type]
+    walked = walked_goal_snapshots(scene, goals, walks=3, max_steps=8)  # type: ignore[arg-type]
+    again = walked_goal_snapshots(scene, goals, walks=3, max_steps=8)  # type: ignore[arg-type]
+    assert len(walked) == 6
+    assert all(np.array_equal(a.physics, b.physics) for (a, _), (b, _) in zip(walked, again, strict=True))
+    # Each keeps its goal state's origin, three per goal state in order.
+    assert all(np.array_equal(o, goals[i // 3][1]) for i, (_, o) in enumerate(walked))
+    goal_errors = [env.reset(options={"start_from": s})[1]["pos_diff_cm"] for s, _ in goals]
+    walked_errors = [env.reset(options={"start_from": s})[1]["pos_diff_cm"] for s, _ in walked]
+    # Random actions move the hand off the grasp: most walked states start further from it.
+    assert sum(w > max(goal_errors) for w in walked_errors) >= 4
+    with pytest.raises(ValueError, match="walks=0 and max_steps=8 must be >= 1"):
+        walked_goal_snapshots(scene, goals, walks=0, max_steps=8)  # type: ignore[arg-type]
+
+
+def test_the_goal_cell_holds_the_walked_states_beside_the_goal_states() -> None:
+    env = RestartFromVisited(
+        make("OccludedGrasp-Ground-v1"), 0.5, goal_states=2, goal_walks=2, goal_walk_steps=5
+    )
+    assert list(env.archive) == [GOAL_CELL] and len(env.archive[GOAL_CELL]) == 6
+    with pytest.raises(ValueError, match=r"goal_walks=2 must be >= 0 and needs goal_states > 0 \(got 0\)"):
+        RestartFromVisited(make("OccludedGrasp-Ground-v1"), 0.5, goal_walks=2)
+    with pytest.raises(ValueError, match="goal_walk_steps=0 must be >= 1"):
+        RestartFromVisited(
+            make("OccludedGrasp-Ground-v1"), 0.5, goal_states=1, goal_walks=1, goal_walk_steps=0
+        )
 
 
 def test_negative_goal_states_are_refused() -> None:

@@ -135,6 +135,13 @@ class TrainConfig:
         "fraction of the restarts drawn from the goal states (0: the goal states are one archive "
         "cell among the visited ones, drawn as often as each)",
     )
+    restart_goal_walks: int = _f(
+        0,
+        "add to the goal states this many states per goal state, each 1 to "
+        "--restart-goal-walk-steps random actions away from the grasp (the hand has to find it "
+        "again); 0: none",
+    )
+    restart_goal_walk_steps: int = _f(10, "most random actions in one walk away from a goal state")
     num_envs: int = _f(
         1, "envs collecting together (> 1: the batched vector env, all worlds in this process)"
     )
@@ -256,6 +263,14 @@ class TrainConfig:
                 and (self.restart_goal_share == 0.0 or self.restart_goal_states > 0),
                 f"restart_goal_share={self.restart_goal_share} must be in [0, 1] and needs "
                 f"restart_goal_states > 0 (got {self.restart_goal_states})",
+            ),
+            (
+                self.restart_goal_walks >= 0
+                and (self.restart_goal_walks == 0 or self.restart_goal_states > 0)
+                and self.restart_goal_walk_steps >= 1,
+                f"restart_goal_walks={self.restart_goal_walks} must be >= 0 and needs "
+                f"restart_goal_states > 0 (got {self.restart_goal_states}); "
+                f"restart_goal_walk_steps={self.restart_goal_walk_steps} must be >= 1",
             ),
             (self.restart_shift_bins >= 1, f"restart_shift_bins={self.restart_shift_bins} must be >= 1"),
             (

@@ -132,6 +132,8 @@ class Trainer:
                 "max_tilt_deg": config.restart_max_tilt_deg,
                 "goal_states": config.restart_goal_states,
                 "goal_share": config.restart_goal_share or None,
+                "goal_walks": config.restart_goal_walks,
+                "goal_walk_steps": config.restart_goal_walk_steps,
             }
             if config.restart_prob > 0
             else None

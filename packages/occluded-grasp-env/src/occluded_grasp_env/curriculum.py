@@ -21,7 +21,10 @@ grasp by inverse kinematics, settled by the env's physics; no actions are given)
 more cell, ``GOAL_CELL``, so restarts begin at the solved state and spread backwards over the
 states the learner reaches from there, a reverse curriculum (Florensa et al. 2017). By default
 the goal cell is drawn like any other; ``goal_share=S`` draws it for a fraction S of the
-restarts instead, however many cells the learner has visited.
+restarts instead, however many cells the learner has visited. ``goal_walks=W`` adds to the goal
+cell W states per goal state a few random actions away from it
+(``goal_states.walked_goal_snapshots``, at most ``goal_walk_steps`` actions), so that the hand
+starts off the grasp and has to return to it.
 
 The defaults (tilt only, up to 90°) come from a screen on the Ground task: with shift cells and
 no tilt limit an early learner's archive filled with boxes shoved 10 cm away or flipped over
@@ -40,7 +43,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from occluded_grasp_env.env import OccludedGraspEnv
-from occluded_grasp_env.goal_states import ground_goal_snapshots
+from occluded_grasp_env.goal_states import ground_goal_snapshots, walked_goal_snapshots
 from occluded_grasp_env.rotations import FloatArray
 from occluded_grasp_env.snapshots import EpisodeSnapshot
 from occluded_grasp_env.vector import OccludedGraspVectorEnv
@@ -69,6 +72,8 @@ class StartStateArchive:
         max_tilt_deg: float = 90.0,
         goal_states: int = 0,
         goal_share: float | None = None,
+        goal_walks: int = 0,
+        goal_walk_steps: int = 10,
     ) -> None:
         if not (0.0 <= restart_prob < 1.0):
             raise ValueError(f"restart_prob={restart_prob!r} must be in [0, 1)")
@@ -85,6 +90,11 @@ class StartStateArchive:
             raise ValueError(f"goal_states={goal_states!r} must be >= 0")
         if goal_share is not None and not (goal_states > 0 and 0.0 < goal_share <= 1.0):
             raise ValueError(f"goal_share={goal_share!r} must be in (0, 1] and needs goal_states > 0")
+        if goal_walks < 0 or (goal_walks > 0 and goal_states == 0) or goal_walk_steps < 1:
+            raise ValueError(
+                f"goal_walks={goal_walks!r} must be >= 0 and needs goal_states > 0 (got {goal_states!r}); "
+                f"goal_walk_steps={goal_walk_steps!r} must be >= 1"
+            )
         self.restart_prob = float(restart_prob)
         self.per_cell = int(per_cell)
         self.tilt_bin = math.radians(tilt_bin_deg)
@@ -97,7 +107,9 @@ class StartStateArchive:
         self.visits: dict[Cell, int] = {}
         self.rng = np.random.default_rng(0)
         if goal_states:
-            self.archive[GOAL_CELL] = ground_goal_snapshots(scene, goal_states)
+            goals = ground_goal_snapshots(scene, goal_states)
+            walked = walked_goal_snapshots(scene, goals, goal_walks, goal_walk_steps) if goal_walks else []
+            self.archive[GOAL_CELL] = goals + walked
             self.visits[GOAL_CELL] = 0
 
     def cell(self, object_pose: FloatArray, origin: FloatArray) -> Cell | None:

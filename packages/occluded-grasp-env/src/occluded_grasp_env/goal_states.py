@@ -13,6 +13,12 @@ given tilt, the arm is put at the inverse-kinematics solution of the episode's g
 physics lets the box settle onto the lower finger for a few steps while the controller holds the
 hand. From 45° to 70° of placed tilt this ends in a success on ``-v1`` (the box settles about 6°
 lower). Evaluation never starts from these states.
+
+``walked_goal_snapshots`` adds states *near* the solved one, as Florensa et al. grow their start
+set: a few uniformly random actions from each goal state, so the hand has left the grasp (the
+box resting on the finger, sliding off it or fallen back) and has to find it again. Why: a learner
+can settle in pressing a finger on the tipped box's face a few centimetres from the grasp, and
+from there only backing away leads to it; restarts at the grasp itself never show that.
 """
 
 from __future__ import annotations
@@ -35,6 +41,9 @@ IK_DAMPING: Final = 1e-3
 GOAL_TILTS_DEG: Final = (45.0, 70.0)
 #: Env steps with zero action that let the placed box come to rest on the finger.
 SETTLE_STEPS: Final = 5
+#: Seed of the random actions of ``walked_goal_snapshots`` (its own stream, so the walks are the
+#: same in every run).
+WALK_SEED: Final = 0x3A1C
 #: Reset seeds of the episodes goal states are made in: disjoint from training (collector
 #: seeds), evaluation (1,000,000 + i, 2,000,000 + i) and the probes (3,000,000 + i).
 GOAL_STATE_SEED_BASE: Final = 4_000_000
@@ -146,3 +155,33 @@ def ground_goal_snapshots(env: OccludedGraspEnv, count: int) -> list[tuple[Episo
             f"none of the {count} goal grasps placed at {tilts.tolist()}° settled into a success"
         )
     return snapshots
+
+
+def walked_goal_snapshots(
+    env: OccludedGraspEnv,
+    goal_states: list[tuple[EpisodeSnapshot, FloatArray]],
+    walks: int,
+    max_steps: int,
+) -> list[tuple[EpisodeSnapshot, FloatArray]]:
+    """``walks`` states per goal state, each where 1 to ``max_steps`` uniformly random actions
+    (the count drawn uniformly too) took the settled grasp, with the goal state's origin.
+
+    A walk whose physics fails is dropped. The random stream is fixed (``WALK_SEED``), so the
+    same goal states give the same walked states. The env is left mid-episode: reset it before use.
+    """
+    if walks < 1 or max_steps < 1:
+        raise ValueError(f"walks={walks!r} and max_steps={max_steps!r} must be >= 1")
+    rng = np.random.default_rng(WALK_SEED)
+    low, high = env.action_space.low, env.action_space.high
+    walked: list[tuple[EpisodeSnapshot, FloatArray]] = []
+    for snapshot, origin in goal_states:
+        for _ in range(walks):
+            env.reset(options={"start_from": snapshot})
+            info: dict[str, Any] = {}
+            for _ in range(int(rng.integers(1, max_steps + 1))):
+                _, _, _, _, info = env.step(rng.uniform(low, high))
+                if info.get("physics_error", False):
+                    break
+            if not info.get("physics_error", False):
+                walked.append((env.snapshot(), origin))
+    return walked
