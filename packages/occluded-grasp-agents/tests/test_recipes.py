@@ -47,6 +47,15 @@ def test_flags_override_the_recipe_in_any_spelling() -> None:
     assert base == TrainConfig(env_id="OccludedGrasp-Ground-v1", recipe="base")
 
 
+def test_env_arguments_merge_with_the_recipes_key_by_key(monkeypatch: pytest.MonkeyPatch) -> None:
+    recipe = {**RECIPES["side"], "env_kwargs": {"joint_limit_mode": "clamp", "alpha2": 8.6}}
+    monkeypatch.setitem(RECIPES, "side", recipe)
+    config = config_from_argv(["--env-id", "OccludedGrasp-Side-v1", "--env-kwargs", '{"alpha2": 2.0}'])
+    assert config.env_kwargs == {"joint_limit_mode": "clamp", "alpha2": 2.0}
+    assert config_from_argv(["--env-id", "OccludedGrasp-Side-v1"]).env_kwargs == recipe["env_kwargs"]
+    assert recipe["env_kwargs"] == {"joint_limit_mode": "clamp", "alpha2": 8.6}  # the recipe is not changed
+
+
 def test_bad_recipes_and_ids_are_named() -> None:
     with pytest.raises(ValueError, match=r"recipe='fast'; allowed: \['base', 'ground', 'side', 'crossq'\]"):
         recipe_config("OccludedGrasp-Ground-v1", "fast")

@@ -2,8 +2,9 @@
 
 ``occluded-grasp-train --env-id OccludedGrasp-Ground-v1 --out DIR`` runs the task's recipe (the
 ``ground`` one); ``--recipe NAME`` picks another, and any flag given on the command line overrides
-the recipe's value. The config a run saves (``config.json``) holds every resolved field and the
-recipe's name. ``recipe_config()`` does the same in Python.
+the recipe's value (``--env-kwargs`` key by key: a recipe's env arguments stay unless named).
+The config a run saves (``config.json``) holds every resolved field and the recipe's name.
+``recipe_config()`` does the same in Python.
 
 The numbers and how they were measured are in the docs (Results, "Training reliability", and
 the experiment journal).
@@ -78,7 +79,12 @@ def recipe_config(env_id: str, recipe: str | None = None, **overrides: Any) -> T
     unknown = sorted(set(overrides) - known)
     if unknown:
         raise ValueError(f"unknown config field(s) {unknown}; allowed: {sorted(known)}")
-    return TrainConfig(**{**RECIPES[name], **overrides, "env_id": env_id, "recipe": name})
+    settings = {**RECIPES[name], **overrides, "env_id": env_id, "recipe": name}
+    if "env_kwargs" in RECIPES[name] and "env_kwargs" in overrides:
+        # Env arguments merge, the caller's winning: --env-kwargs '{"physics": "reference"}'
+        # changes the physics, not the recipe's other env arguments.
+        settings["env_kwargs"] = {**RECIPES[name]["env_kwargs"], **overrides["env_kwargs"]}
+    return TrainConfig(**settings)
 
 
 def describe_recipes() -> str:
