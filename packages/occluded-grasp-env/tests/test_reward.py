@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 from env_helpers import make
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from occluded_grasp_env import REWARD_ARGUMENTS, OccludedGraspEnv
 from occluded_grasp_env.goals import grasp_pose
 from occluded_grasp_env.reward import RewardWeights, reward_terms
 from occluded_grasp_env.rotations import axis_angle_quat, quat_mul
@@ -201,3 +204,26 @@ def test_every_goal_is_a_unit_quaternion_at_grip_depth(u: float, occlusion: str)
     assert np.linalg.norm(goal[3:]) == pytest.approx(1.0)
     site = goal[:3] + quat_mul(quat_mul(goal[3:], [0, 0, 0, 0.097]), goal[3:] * [1, -1, -1, -1])[1:]
     assert np.all(np.abs(site) <= half + 1e-9)  # the grip site stays within the box
+
+
+def test_the_reward_arguments_change_the_reward_and_nothing_else() -> None:
+    """What a selector relies on when it runs policies trained with other reward weights in one env."""
+    assert set(REWARD_ARGUMENTS) <= set(inspect.signature(OccludedGraspEnv).parameters)
+    plain = make("OccludedGrasp-Side-v1")
+    weighted = make(
+        "OccludedGrasp-Side-v1", alpha1=20.0, alpha2=8.6, beta=50.0, miss_penalty=1.5, wall_penalty=False
+    )
+    rng = np.random.default_rng(3)
+    a, _ = plain.reset(seed=11)
+    b, _ = weighted.reset(seed=11)
+    rewards = []
+    for _ in range(6):
+        action = rng.uniform(-1, 1, plain.action_space.shape)
+        a, ra, *_, info_a = plain.step(action)
+        b, rb, *_, info_b = weighted.step(action)
+        assert all(np.array_equal(a[k], b[k]) for k in a)
+        assert info_a.keys() == info_b.keys()
+        terms = {"pose_reward", "occlusion_penalty", "miss_penalty", "wall_penalty"}  # the reward's own
+        assert [k for k in info_a.keys() - terms if not np.array_equal(info_a[k], info_b[k])] == []
+        rewards.append((ra, rb))
+    assert any(ra != rb for ra, rb in rewards)

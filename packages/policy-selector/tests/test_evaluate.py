@@ -116,6 +116,21 @@ def test_mismatched_env_arguments_are_refused() -> None:
     )
     with pytest.raises(ValueError, match="different env arguments"):
         shared_env_kwargs(policy)
+    # Reward weights do not change what a policy does: they neither block a pair nor reach the env.
+    reward_only = SelectorPolicy(
+        {
+            "ground": StillPolicy(0.0, {"joint_limit_mode": "clamp", "alpha2": 8.6, "miss_penalty": 1.0}),
+            "side": StillPolicy(0.0, {"joint_limit_mode": "clamp"}),
+        },
+        SizeSelector(limits="gripper"),
+    )
+    assert shared_env_kwargs(reward_only) == {"joint_limit_mode": "clamp"}
+    clamp_or_not = SelectorPolicy(
+        {"ground": StillPolicy(0.0, {"joint_limit_mode": "clamp"}), "side": StillPolicy(0.0, {})},
+        SizeSelector(limits="gripper"),
+    )
+    with pytest.raises(ValueError, match=r"\{'joint_limit_mode': 'clamp'\} vs \{\}"):
+        shared_env_kwargs(clamp_or_not)
     with pytest.raises(ValueError, match="allowed"):
         run_scenario(_policy(SizeSelector(limits="gripper")), "table", 1)
 

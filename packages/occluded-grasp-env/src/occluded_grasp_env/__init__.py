@@ -5,7 +5,13 @@ Importing the package registers the Gymnasium ids ``OccludedGrasp-Ground-v1``, `
 """
 
 from occluded_grasp_env.controllers import Gains, OperationalSpaceController
-from occluded_grasp_env.env import CAMERAS, INITIAL_JOINTS, MAX_EPISODE_STEPS, OccludedGraspEnv
+from occluded_grasp_env.env import (
+    CAMERAS,
+    INITIAL_JOINTS,
+    MAX_EPISODE_STEPS,
+    REWARD_ARGUMENTS,
+    OccludedGraspEnv,
+)
 from occluded_grasp_env.goals import OCCLUSION_TYPES, grasp_pose
 from occluded_grasp_env.physics import PRESETS, PhysicsPreset
 from occluded_grasp_env.randomization import Randomization, Range, default_randomization
@@ -30,6 +36,7 @@ __all__ = [
     "MAX_EPISODE_STEPS",
     "OCCLUSION_TYPES",
     "PRESETS",
+    "REWARD_ARGUMENTS",
     "VERSIONS",
     "Gains",
     "OccludedGraspEnv",

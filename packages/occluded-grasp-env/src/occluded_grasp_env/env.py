@@ -64,6 +64,10 @@ OSC_KINEMATICS: Final[tuple[OscKinematics, ...]] = get_args(OscKinematics)
 #: ``occlusion``: one type, or ``"mixed"`` to draw one of them per episode.
 OcclusionSetting = Literal["ground", "side", "none", "mixed"]
 OCCLUSION_SETTINGS: Final[tuple[OcclusionSetting, ...]] = get_args(OcclusionSetting)
+#: The constructor's arguments that change only the reward, not what happens in an episode: a
+#: policy runs the same under any values of them (e.g. one env for policies trained with
+#: different reward weights).
+REWARD_ARGUMENTS: Final = ("alpha1", "alpha2", "beta", "miss_penalty", "wall_penalty")
 _GAINS: Final = Gains()
 _WEIGHTS: Final = RewardWeights()
 #: The MuJoCo warnings that mean a blow-up, as indices into ``MjData.warning.number``.

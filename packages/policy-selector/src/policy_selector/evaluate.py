@@ -20,7 +20,7 @@ import numpy as np
 from occluded_grasp_agents.evaluate import EVAL_SEED_BASE, Rate
 from occluded_grasp_agents.media import write_video
 from occluded_grasp_agents.rollout import EpisodeEnd, WorldAgent, run_episode, run_vector_episodes
-from occluded_grasp_env import OCCLUSION_TYPES
+from occluded_grasp_env import OCCLUSION_TYPES, REWARD_ARGUMENTS
 from policy_selector.scenarios import SCENARIOS, expected_policy, scenario_env_id, shared_version
 from policy_selector.selector_policy import SelectorPolicy
 
@@ -64,12 +64,15 @@ def shared_env_kwargs(policy: SelectorPolicy) -> dict[str, Any]:
     """The env arguments every candidate policy was trained with; they must agree.
 
     One env runs whichever policy is chosen, so the controller and observation layout must be
-    the same for all of them.
+    the same for all of them. Arguments that only weigh the reward
+    (``occluded_grasp_env.REWARD_ARGUMENTS``) do not change what a policy does; they are left
+    out of the comparison and of the result (the env runs with its default reward).
     """
     kwargs_by_name: dict[str, dict[str, Any]] = {}
     for name, candidate in policy.policies.items():
         kwargs = getattr(candidate, "env_kwargs", None)
-        kwargs_by_name[name] = dict(kwargs) if isinstance(kwargs, Mapping) else {}
+        given = dict(kwargs) if isinstance(kwargs, Mapping) else {}
+        kwargs_by_name[name] = {k: v for k, v in given.items() if k not in REWARD_ARGUMENTS}
     first_name, first = next(iter(kwargs_by_name.items()))
     for name, kwargs in kwargs_by_name.items():
         if kwargs != first:
