@@ -177,11 +177,9 @@ def walked_goal_snapshots(
     for snapshot, origin in goal_states:
         for _ in range(walks):
             env.reset(options={"start_from": snapshot})
-            info: dict[str, Any] = {}
             for _ in range(int(rng.integers(1, max_steps + 1))):
-                _, _, _, _, info = env.step(rng.uniform(low, high))
-                if info.get("physics_error", False):
+                if env.step(rng.uniform(low, high))[4]["physics_error"]:
                     break
-            if not info.get("physics_error", False):
+            else:
                 walked.append((env.snapshot(), origin))
     return walked
