@@ -16,7 +16,10 @@ against ``sample_minibatches`` (all of a collection's minibatches in one call, a
 ``--batched-sampling`` does).
 
     python benchmarks/bench_update.py [--threads 1] [--updates 300]
-        [--variants base foreach novmap direct compile]
+        [--variants base foreach novmap direct compile] [--hidden-sizes 256 256] [--batch-size 256]
+
+``--hidden-sizes`` and ``--batch-size`` time other networks and minibatches (an update's cost
+is mostly its matrix products at the shipped width, mostly per-call overhead at half of it).
 """
 
 from __future__ import annotations
@@ -45,6 +48,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--updates", type=int, default=300)
     parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
+    parser.add_argument("--hidden-sizes", type=int, nargs="+", default=TrainConfig().hidden_sizes)
+    parser.add_argument("--batch-size", type=int, default=TrainConfig().batch_size)
     args = parser.parse_args()
     os.environ.setdefault("MUJOCO_GL", "egl")
     with tempfile.TemporaryDirectory() as tmp:
@@ -58,6 +63,8 @@ def main() -> None:
             progress=False,
             threads=args.threads,
             buffer_size=1000,
+            hidden_sizes=args.hidden_sizes,
+            batch_size=args.batch_size,
         )
         trainer = Trainer(config, Path(tmp) / "run")
         trainer.run()
@@ -94,7 +101,12 @@ def main() -> None:
                 start = time.perf_counter()
                 trainer.update(batches[0])
                 print(f"compile: {time.perf_counter() - start:.1f} s for the first update")
-            print(f"{variant:8s} {ms_per_update():6.2f} ms per update ({args.threads} threads)", flush=True)
+            width = "x".join(map(str, args.hidden_sizes))
+            print(
+                f"{variant:8s} {ms_per_update():6.2f} ms per update ({args.threads} threads, "
+                f"hidden {width}, batch {args.batch_size})",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":
