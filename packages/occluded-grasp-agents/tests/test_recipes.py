@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -19,6 +20,10 @@ from occluded_grasp_agents.recipes import (
 from occluded_grasp_env import ENV_IDS
 from occluded_grasp_env.registration import TASKS
 
+#: The sweep the Results page reports for Ground's default recipe (run with its settings as flags).
+RECIPE_SWEEPS = Path(__file__).resolve().parents[3] / "docs" / "results" / "recipes"
+MEASURED_GROUND_SWEEP = RECIPE_SWEEPS / "ground-v1-goal50-utd3-clamp-rot86-walk3"
+
 
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
 def test_every_registered_id_has_its_tasks_recipe(env_id: str) -> None:
@@ -31,7 +36,8 @@ def test_every_registered_id_has_its_tasks_recipe(env_id: str) -> None:
 
 
 def test_ground_and_side_default_to_their_own_recipes() -> None:
-    assert default_recipe("OccludedGrasp-Ground-v1") == "ground"
+    assert default_recipe("OccludedGrasp-Ground-v1") == "ground-curriculum"
+    assert default_recipe("OccludedGrasp-Ground-v0") == "ground-curriculum"
     assert default_recipe("OccludedGrasp-Side-v1") == "side"
     assert set(TASK_RECIPES) == set(TASKS.values())
     assert config_from_argv([]).recipe == default_recipe(TrainConfig().env_id)
@@ -42,7 +48,9 @@ def test_flags_override_the_recipe_in_any_spelling() -> None:
         ["--env-id", "OccludedGrasp-Ground-v1", "--updates-per-step=2", "--vmap-critics"]
     )
     assert config.updates_per_step == 2.0 and config.vmap_critics is True
-    assert config.target_entropy_per_dim == RECIPES["ground"]["target_entropy_per_dim"]  # the rest stays
+    ground = RECIPES[default_recipe("OccludedGrasp-Ground-v1")]
+    assert config.target_entropy_per_dim == ground["target_entropy_per_dim"]  # the rest stays
+    assert config.restart_goal_walks == ground["restart_goal_walks"]
     base = config_from_argv(["--env-id", "OccludedGrasp-Ground-v1", "--recipe", "base"])
     assert base == TrainConfig(env_id="OccludedGrasp-Ground-v1", recipe="base")
 
@@ -56,8 +64,39 @@ def test_env_arguments_merge_with_the_recipes_key_by_key(monkeypatch: pytest.Mon
     assert recipe["env_kwargs"] == {"joint_limit_mode": "clamp", "alpha2": 8.6}  # the recipe is not changed
 
 
+def test_grounds_default_recipe_keeps_its_env_arguments_under_other_ones() -> None:
+    """The default Ground recipe sets controller and reward arguments; a user's --env-kwargs adds
+    to them (the physics here) instead of silently dropping the recipe's."""
+    config = config_from_argv(
+        ["--env-id", "OccludedGrasp-Ground-v1", "--env-kwargs", '{"physics": "reference"}']
+    )
+    assert config.env_kwargs == {"joint_limit_mode": "clamp", "alpha2": 8.6, "physics": "reference"}
+    assert config.recipe == "ground-curriculum" and config.restart_goal_states == 8
+
+
+def test_grounds_default_recipe_is_the_one_its_published_sweep_ran() -> None:
+    """Every training setting of the default equals each published run's, so the Results page's
+    per-seed table is what the default command gives (seed, thread count and progress bar aside)."""
+    default = dataclasses.asdict(recipe_config("OccludedGrasp-Ground-v1"))
+    runs = sorted(MEASURED_GROUND_SWEEP.glob("seed-*"))
+    assert len(runs) == 5
+    for run in runs:
+        published = json.loads((run / "config.json").read_text())
+        differing = {field for field in default if default[field] != published[field]}
+        assert differing <= {"recipe", "seed", "threads", "progress"}, (run.name, differing)
+
+
+def test_the_shipped_ground_policys_recipe_stays_as_it_was() -> None:
+    """``--recipe ground`` reruns the shipped Ground policy's settings (the journal's commands
+    build on it), so the new default must not have changed it."""
+    config = config_from_argv(["--env-id", "OccludedGrasp-Ground-v0", "--recipe", "ground"])
+    assert (config.updates_per_step, config.target_entropy_per_dim) == (5.0, -0.5)
+    assert (config.restart_prob, config.restart_goal_states, config.env_kwargs) == (0.0, 0, {})
+
+
 def test_bad_recipes_and_ids_are_named() -> None:
-    with pytest.raises(ValueError, match=r"recipe='fast'; allowed: \['base', 'ground', 'side', 'crossq'\]"):
+    allowed = r"\['base', 'ground', 'ground-curriculum', 'side', 'crossq'\]"
+    with pytest.raises(ValueError, match=rf"recipe='fast'; allowed: {allowed}"):
         recipe_config("OccludedGrasp-Ground-v1", "fast")
     with pytest.raises(ValueError, match="env_id='CartPole-v1' is not an occluded-grasp id"):
         default_recipe("CartPole-v1")
@@ -84,7 +123,7 @@ def test_recipe_evaluations_use_seeds_apart_from_the_reported_ones(
     import occluded_grasp_agents.trainer as trainer_module
     from occluded_grasp_agents.evaluate import EVAL_SEED_BASE
 
-    for name in ("ground", "side"):
+    for name in ("ground", "ground-curriculum", "side"):
         base = RECIPES[name]["eval_seed_base"]
         assert base >= EVAL_SEED_BASE + 100_000  # far from the 100 (or more) reported episodes
     seen: list[int] = []
