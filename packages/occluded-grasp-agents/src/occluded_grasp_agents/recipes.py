@@ -1,8 +1,8 @@
 """Named training recipes: the settings that make a task learn, over ``TrainConfig``'s defaults.
 
 ``occluded-grasp-train --env-id OccludedGrasp-Ground-v1 --out DIR`` runs the task's recipe (the
-``ground-curriculum`` one); ``--recipe NAME`` picks another, and any flag given on the command line overrides
-the recipe's value (``--env-kwargs`` key by key: a recipe's env arguments stay unless named).
+``ground-curriculum`` one); ``--recipe NAME`` picks another, and any flag given on the command
+line overrides the recipe's value (``--env-kwargs`` key by key: a recipe's env arguments stay unless named).
 The config a run saves (``config.json``) holds every resolved field and the recipe's name.
 ``recipe_config()`` does the same in Python.
 
@@ -24,19 +24,21 @@ from occluded_grasp_env import ENV_IDS
 #: (so the checkpoint choice never sees them), and a buffer that a 60k-step run never overwrites.
 _MEASURED: Final[dict[str, Any]] = {"eval_episodes": 20, "eval_seed_base": 2_000_000, "buffer_size": 200_000}
 
+_GROUND: Final[dict[str, Any]] = {
+    **_MEASURED,
+    "updates_per_step": 5.0,
+    "target_entropy_per_dim": -0.5,
+    "vmap_critics": False,
+    "direct_loss": True,
+}
+
 RECIPES: Final[dict[str, dict[str, Any]]] = {
     # TrainConfig's own defaults: one update per env step. Learns neither Ground nor Side in 60k
     # env steps; kept as the plain SAC + HER baseline.
     "base": {},
     # The shipped Ground policy's recipe (on -v0): five updates per env step, target entropy −3,
     # the direct loss. Learnt Ground within 60k steps in 3 of 7 runs on -v0, 0 of 2 on -v1.
-    "ground": {
-        **_MEASURED,
-        "updates_per_step": 5.0,
-        "target_entropy_per_dim": -0.5,
-        "vmap_critics": False,
-        "direct_loss": True,
-    },
+    "ground": _GROUND,
     # Ground's default: three updates per env step over the ``ground`` recipe, a reverse
     # curriculum (half of the training episodes restart, half of those from 8 states that hold
     # the goal grasp or lie up to 10 random actions off it), the controller keeping the feasible
@@ -44,11 +46,8 @@ RECIPES: Final[dict[str, dict[str, Any]]] = {
     # weighs it (10° like 3 cm). Reached ≥ 90 % within 60k steps in 3 of seeds 0-4 on -v1, every
     # seed's final policy 55-100 %; the journal's "Goal states walked off the grasp".
     "ground-curriculum": {
-        **_MEASURED,
+        **_GROUND,
         "updates_per_step": 3.0,
-        "target_entropy_per_dim": -0.5,
-        "vmap_critics": False,
-        "direct_loss": True,
         "batched_sampling": True,
         "restart_prob": 0.5,
         "restart_goal_states": 8,
