@@ -84,7 +84,10 @@ def test_a_killed_worker_stops_the_run_with_an_error_naming_it_and_resume_contin
         "--out",
         str(run),
     ]
-    env = {**os.environ, "MUJOCO_GL": "egl"}
+    # A worker killed while the weights are being pushed is found only once TorchRL stops waiting
+    # for its acknowledgement (WEIGHT_SYNC_TIMEOUT, 60 s by default): shorten that wait so the
+    # test times the detection, not TorchRL's timeout, wherever the kill lands.
+    env = {**os.environ, "MUJOCO_GL": "egl", "WEIGHT_SYNC_TIMEOUT": "5"}
     process = subprocess.Popen(
         [*command, *flags, "--total-steps", "4000"], stderr=subprocess.PIPE, text=True, env=env
     )
@@ -95,7 +98,7 @@ def test_a_killed_worker_stops_the_run_with_an_error_naming_it_and_resume_contin
     workers = _children(process.pid)
     os.kill(workers[-1], signal.SIGKILL)
     killed = time.monotonic()
-    _, stderr = process.communicate(timeout=60)
+    _, stderr = process.communicate(timeout=90)
     assert process.returncode != 0
     assert time.monotonic() - killed < 30, "the run took too long to stop"
     assert re.search(r"collector worker \d \(.*exit code -9\) died", stderr) and "--resume" in stderr

@@ -677,15 +677,17 @@ def _is_lost_ray_actor(err: BaseException) -> bool:
 
 
 def _dead_workers(procs: list[Any]) -> list[str]:
-    """``worker i (pid, exit code)`` for each collector process that is no longer alive."""
-    dead = []
+    """``worker i (pid, exit code)`` for each collector process that is no longer alive; only
+    those that failed where some did (TorchRL ends the others cleanly once it finds one dead)."""
+    dead: list[tuple[int, int, int]] = []
     for i, proc in enumerate(procs):
         try:
             if not proc.is_alive():
-                dead.append(f"worker {i} (pid {proc.pid}, exit code {proc.exitcode})")
+                dead.append((i, proc.pid, proc.exitcode))
         except ValueError:  # a process object TorchRL has closed already
             continue
-    return dead
+    dead = [d for d in dead if d[2] != 0] or dead
+    return [f"worker {i} (pid {pid}, exit code {code})" for i, pid, code in dead]
 
 
 def is_better(evaluation: Mapping[str, Any], best: Mapping[str, Any] | None) -> bool:
