@@ -81,7 +81,9 @@ def test_grounds_default_recipe_is_the_one_its_published_sweep_ran() -> None:
     runs = sorted(MEASURED_GROUND_SWEEP.glob("seed-*"))
     assert len(runs) == 5
     for run in runs:
-        published = json.loads((run / "config.json").read_text())
+        # Options added after these runs are absent from their files and take their defaults,
+        # which keep the behaviour the runs had (as on --resume).
+        published = dataclasses.asdict(TrainConfig.from_json(json.loads((run / "config.json").read_text())))
         differing = {field for field in default if default[field] != published[field]}
         assert differing <= {"recipe", "seed", "threads", "progress"}, (run.name, differing)
 

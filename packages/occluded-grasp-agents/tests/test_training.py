@@ -493,3 +493,26 @@ def test_each_episode_carries_its_own_restart_flag() -> None:
     assert all(bool((row == row[0]).all()) for row in flags)  # one flag per episode
     assert [bool(row[0]) for row in flags] == from_goal  # restarts come from the goal state only
     assert 0 < sum(from_goal) < 8
+
+
+def test_the_restart_fraction_anneals_with_the_env_steps(tmp_path: Path) -> None:
+    config = tiny_config(restart_prob=0.5, restart_prob_end=0.1, restart_anneal_steps=100)
+    assert [config.restart_fraction(t) for t in (0, 50, 100, 400)] == pytest.approx([0.5, 0.3, 0.1, 0.1])
+    assert tiny_config(restart_prob=0.5).restart_fraction(10_000) == 0.5  # no annealing by default
+    trainer = train(
+        tmp_path / "run", total_steps=240, restart_prob=0.5, restart_goal_states=2, restart_anneal_steps=120
+    )
+    scalars = tmp_path / "run" / "logs" / "csv" / "scalars" / "train"
+    fractions = [
+        float(line.split(",")[1]) for line in (scalars / "train_restart_prob.csv").read_text().split()
+    ]
+    restarted = [
+        float(line.split(",")[1]) for line in (scalars / "train_episode_restarted.csv").read_text().split()
+    ]
+    assert fractions == pytest.approx([0.5, 1 / 3, 1 / 6, 0.0, 0.0, 0.0])  # one 40-step batch each
+    assert restarted[3:] == [0.0, 0.0, 0.0]  # from 120 steps on every episode starts at the task's start
+    assert trainer.curriculum is not None and trainer.curriculum.states.restart_prob == 0.0
+    with pytest.raises(ValueError, match=r"restart_anneal_steps=100 must be >= 0 and needs restart_prob > 0"):
+        tiny_config(restart_anneal_steps=100).validate()
+    with pytest.raises(ValueError, match=r"restart_prob_end=1.0 must be in \[0, 1\)"):
+        tiny_config(restart_prob=0.5, restart_prob_end=1.0).validate()

@@ -120,6 +120,14 @@ class TrainConfig:
         "(a start-state curriculum over box tilt and shift; evaluation always starts fresh; with "
         "--num-envs > 1 one archive serves all worlds)",
     )
+    restart_prob_end: float = _f(
+        0.0, "the fraction of restarts after --restart-anneal-steps (with --restart-anneal-steps > 0)"
+    )
+    restart_anneal_steps: int = _f(
+        0,
+        "env steps over which the restart fraction moves linearly from --restart-prob to "
+        "--restart-prob-end, then stays (0: it stays at --restart-prob)",
+    )
     restart_shift_bins: int = _f(
         1, "start-state cells: 2 cm bins of the box's shift from its start (1: tilt only, in 10° bins)"
     )
@@ -272,6 +280,14 @@ class TrainConfig:
                 f"restart_goal_states > 0 (got {self.restart_goal_states}); "
                 f"restart_goal_walk_steps={self.restart_goal_walk_steps} must be >= 1",
             ),
+            (
+                self.restart_anneal_steps >= 0
+                and (self.restart_anneal_steps == 0 or self.restart_prob > 0)
+                and 0.0 <= self.restart_prob_end < 1.0,
+                f"restart_anneal_steps={self.restart_anneal_steps} must be >= 0 and needs "
+                f"restart_prob > 0 (got {self.restart_prob}); "
+                f"restart_prob_end={self.restart_prob_end} must be in [0, 1)",
+            ),
             (self.restart_shift_bins >= 1, f"restart_shift_bins={self.restart_shift_bins} must be >= 1"),
             (
                 0.0 < self.restart_max_tilt_deg <= 180.0,
@@ -313,6 +329,14 @@ class TrainConfig:
         for lr in ("actor_lr", "critic_lr", "alpha_lr"):
             if not getattr(self, lr) > 0:
                 raise ValueError(f"{lr}={getattr(self, lr)} must be > 0")
+
+    def restart_fraction(self, env_steps: int) -> float:
+        """The start-state curriculum's restart fraction for the batch that begins at
+        ``env_steps``: a function of the step alone, so a resumed run repeats it."""
+        if self.restart_anneal_steps == 0:
+            return self.restart_prob
+        done = min(1.0, env_steps / self.restart_anneal_steps)
+        return self.restart_prob + (self.restart_prob_end - self.restart_prob) * done
 
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -385,6 +385,7 @@ class Trainer:
         deterministic = trial is not None and cfg.adr_trials == "deterministic"
         if self.curriculum is not None:
             self.curriculum.enabled = trial is None  # ADR trials measure the task from its start
+            self.curriculum.states.restart_prob = cfg.restart_fraction(p.env_steps)
         self.collector.exploration_type = (
             ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
         )
@@ -445,6 +446,7 @@ class Trainer:
             # The episodes' own flags: the wrapper's describes the episode the collector began next.
             out["train_episode_restarted"] = float(episodes[:, -1]["next", "restarted"].float().mean())
             out["train_archive_cells"] = float(len(self.curriculum.archive))
+            out["train_restart_prob"] = self.curriculum.states.restart_prob
         if trial is not None and trial_score is not None and self.adr is not None:
             out[f"trial_{self.adr.boundaries[trial.boundary].name}"] = trial_score
         for key in ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy"):
