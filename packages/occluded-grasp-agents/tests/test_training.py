@@ -516,3 +516,22 @@ def test_the_restart_fraction_anneals_with_the_env_steps(tmp_path: Path) -> None
         tiny_config(restart_anneal_steps=100).validate()
     with pytest.raises(ValueError, match=r"restart_prob_end=1.0 must be in \[0, 1\)"):
         tiny_config(restart_prob=0.5, restart_prob_end=1.0).validate()
+
+
+def test_side_goal_states_seed_a_side_run_s_curriculum(tmp_path: Path) -> None:
+    trainer = train(
+        tmp_path / "side",
+        env_id="OccludedGrasp-Side-v1",
+        total_steps=160,
+        restart_prob=0.5,
+        restart_goal_states=2,
+        restart_goal_share=1.0,
+        restart_shift_bins=4,
+    )
+    goal = trainer.curriculum.archive[GOAL_CELL]  # type: ignore[union-attr]
+    assert [snapshot.occlusion_type for snapshot, _ in goal] == ["side", "side"]
+    scalars = tmp_path / "side" / "logs" / "csv" / "scalars" / "train"
+    restarted = [
+        float(line.split(",")[1]) for line in (scalars / "train_episode_restarted.csv").read_text().split()
+    ]
+    assert 1.0 in restarted

@@ -1,4 +1,4 @@
-"""Goal states: the Ground grasp already held, made by inverse kinematics and settled by physics."""
+"""Goal states: the goal grasp already held, made by inverse kinematics and settled by physics."""
 
 from __future__ import annotations
 
@@ -14,9 +14,13 @@ from env_helpers import make
 from occluded_grasp_env.curriculum import GOAL_CELL, RestartFromVisited, VectorRestartFromVisited, box_tilt
 from occluded_grasp_env.goal_states import (
     GOAL_TILTS_DEG,
+    SIDE_GOAL_GAPS_M,
+    goal_snapshots,
     ground_goal_snapshots,
     leaning_box_pose,
     place_goal_grasp,
+    place_side_goal_grasp,
+    side_goal_snapshots,
     walked_goal_snapshots,
 )
 
@@ -71,9 +75,55 @@ def test_goal_states_need_ground_episodes() -> None:
         place_goal_grasp(side.unwrapped, reset, 0.8)  # type: ignore[arg-type]
 
 
+@pytest.mark.parametrize("env_id", ["OccludedGrasp-Side-v1", "OccludedGrasp-None-v1"])
+def test_side_goal_states_slide_the_box_off_the_wall_and_hold_the_grasp(env_id: str) -> None:
+    env = make(env_id)
+    states = goal_snapshots(env.unwrapped, 3)  # type: ignore[arg-type]
+    assert len(states) == 3
+    gaps = []
+    for snapshot, origin in states:
+        _, info = env.reset(seed=7, options={"start_from": snapshot})
+        assert info["is_success"] and info["occlusion_penalty"] == 0.0
+        assert info["pos_diff_cm"] < 3.0 and info["rot_diff_deg"] < 10.0
+        assert math.degrees(box_tilt(info["object_pose"])) < 2.0  # still flat on the floor
+        gaps.append(float(info["wall_x"] - info["object_pose"][0] - 0.5 * info["object_size"][0]))
+        assert origin[0] > info["object_pose"][0]  # the box began nearer the wall
+    # Placed 7, 8.5 and 10 cm from the wall; settling moves the box by less than a millimetre.
+    np.testing.assert_allclose(gaps, np.linspace(*SIDE_GOAL_GAPS_M, 3), atol=1e-3)
+
+
+def test_side_goal_states_need_side_or_none_episodes() -> None:
+    with pytest.raises(ValueError, match=r"need Side or None episodes; this env has \['ground'\]"):
+        side_goal_snapshots(make("OccludedGrasp-Ground-v1").unwrapped, 2)  # type: ignore[arg-type]
+    ground = make("OccludedGrasp-Ground-v1")
+    reset = ground.reset(seed=0)
+    with pytest.raises(ValueError, match="placed on Side or None episodes; this one is 'ground'"):
+        place_side_goal_grasp(ground.unwrapped, reset, 0.08)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="count=0 must be >= 1"):
+        side_goal_snapshots(make("OccludedGrasp-Side-v1").unwrapped, 0)  # type: ignore[arg-type]
+
+
+def test_a_box_left_against_the_wall_puts_the_goal_grasp_in_the_wall() -> None:
+    env = make("OccludedGrasp-Side-v1")
+    scene = env.unwrapped
+    reset = env.reset(seed=0)
+    place_side_goal_grasp(scene, reset, 0.0)  # type: ignore[arg-type]  # box against the wall
+    for _ in range(5):
+        info = env.step(np.zeros(6))[4]
+    assert not info["is_success"] and info["occlusion_penalty"] < 0.0  # the hand is in the wall
+
+
+def test_the_side_curriculum_restarts_from_side_goal_states() -> None:
+    env = RestartFromVisited(make("OccludedGrasp-Side-v1"), 0.5, goal_states=2, goal_share=1.0, shift_bins=4)
+    assert list(env.archive) == [GOAL_CELL] and len(env.archive[GOAL_CELL]) == 2
+    restarted = [info for info in (env.reset(seed=s)[1] for s in range(12)) if info["restarted"]]
+    assert restarted and all(info["is_success"] for info in restarted)
+
+
 def test_a_mixed_env_makes_its_goal_states_in_ground_episodes() -> None:
-    states = ground_goal_snapshots(make("OccludedGrasp-Mixed-v1").unwrapped, 1)  # type: ignore[arg-type]
-    assert [s.occlusion_type for s, _ in states] == ["ground"]
+    for make_states in (ground_goal_snapshots, goal_snapshots):
+        states = make_states(make("OccludedGrasp-Mixed-v1").unwrapped, 1)  # type: ignore[arg-type]
+        assert [s.occlusion_type for s, _ in states] == ["ground"]
 
 
 def test_the_curriculum_seeds_its_archive_with_goal_states_and_restarts_from_them() -> None:

@@ -134,9 +134,10 @@ class TrainConfig:
     restart_max_tilt_deg: float = _f(90.0, "start-state archive: leave out boxes tipped past this (°)")
     restart_goal_states: int = _f(
         0,
-        "seed the start-state archive with this many Ground states in which the goal grasp is "
-        "already held (box placed leaning on the wall, arm at the grasp by inverse kinematics, "
-        "settled by the physics; no actions given): a reverse curriculum; 0: none",
+        "seed the start-state archive with this many states in which the goal grasp is already "
+        "held (Ground: box placed leaning on the wall; Side, None: box slid 7-10 cm off it; arm at "
+        "the grasp by inverse kinematics, settled by the physics; no actions given): a reverse "
+        "curriculum; 0: none",
     )
     restart_goal_share: float = _f(
         0.0,

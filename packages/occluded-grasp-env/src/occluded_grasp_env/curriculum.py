@@ -15,9 +15,10 @@ than the start cell, so rarely reached states are restarted from as often as com
 one of the cell's states. Each cell keeps at most ``per_cell`` states (reservoir sampling, so a
 cell's states are a uniform sample of its visits).
 
-``goal_states=N`` seeds the archive with N states in which the Ground grasp is already held
-(``goal_states.ground_goal_snapshots``: a box placed leaning on the wall, the arm at its goal
-grasp by inverse kinematics, settled by the env's physics; no actions are given). They form one
+``goal_states=N`` seeds the archive with N states in which the goal grasp is already held
+(``goal_states.goal_snapshots``: on Ground a box placed leaning on the wall, on Side and None a
+box slid away from it; the arm at its goal grasp by inverse kinematics, settled by the env's
+physics; no actions are given). They form one
 more cell, ``GOAL_CELL``, so restarts begin at the solved state and spread backwards over the
 states the learner reaches from there, a reverse curriculum (Florensa et al. 2017). By default
 the goal cell is drawn like any other; ``goal_share=S`` draws it for a fraction S of the
@@ -26,6 +27,8 @@ cell W states per goal state a few random actions away from it
 (``goal_states.walked_goal_snapshots``, at most ``goal_walk_steps`` actions), so that the hand
 starts off the grasp and has to return to it.
 
+A Side box slides rather than tips, so on Side the cells need ``shift_bins > 1`` for the
+learner's own states to be archived (with tilt cells alone they all fall in the start cell).
 The defaults (tilt only, up to 90°) come from a screen on the Ground task: with shift cells and
 no tilt limit an early learner's archive filled with boxes shoved 10 cm away or flipped over
 (108 cells after 20k steps), and half the training episodes started from them.
@@ -43,7 +46,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from occluded_grasp_env.env import OccludedGraspEnv
-from occluded_grasp_env.goal_states import ground_goal_snapshots, walked_goal_snapshots
+from occluded_grasp_env.goal_states import goal_snapshots, walked_goal_snapshots
 from occluded_grasp_env.rotations import FloatArray
 from occluded_grasp_env.snapshots import EpisodeSnapshot
 from occluded_grasp_env.vector import OccludedGraspVectorEnv
@@ -107,7 +110,7 @@ class StartStateArchive:
         self.visits: dict[Cell, int] = {}
         self.rng = np.random.default_rng(0)
         if goal_states:
-            goals = ground_goal_snapshots(scene, goal_states)
+            goals = goal_snapshots(scene, goal_states)
             walked = walked_goal_snapshots(scene, goals, goal_walks, goal_walk_steps) if goal_walks else []
             self.archive[GOAL_CELL] = goals + walked
             self.visits[GOAL_CELL] = 0

@@ -1,4 +1,4 @@
-"""States in which the Ground grasp is already held: the seeds of a reverse curriculum.
+"""States in which the goal grasp is already held: the seeds of a reverse curriculum.
 
 Why: a Ground learner succeeds only after tipping the box past about 40° against the far wall
 and getting the lower finger under it, and most runs never once reach that, so they never see
@@ -14,6 +14,13 @@ physics lets the box settle onto the lower finger for a few steps while the cont
 hand. From 45° to 70° of placed tilt this ends in a success on ``-v1`` (the box settles about 6°
 lower). Evaluation never starts from these states.
 
+Side (and None) goal states are made the same way with the box flat on the floor, slid
+``SIDE_GOAL_GAPS_M`` away from the far wall: the Side learner has to pull the box out from the
+wall before the top grasp fits, and until its first success it has no success to learn from
+either. From 7 cm on the grasp's finger and hand are clear of the wall on ``-v1``.
+
+``goal_snapshots`` makes either kind, as the env's task needs.
+
 ``walked_goal_snapshots`` adds states *near* the solved one, as Florensa et al. grow their start
 set: a few uniformly random actions from each goal state, so the hand has left the grasp (the
 box resting on the finger, sliding off it or fallen back) and has to find it again. Why: a learner
@@ -24,6 +31,7 @@ from there only backing away leads to it; restarts at the grasp itself never sho
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any, Final
 
 import mujoco
@@ -39,6 +47,9 @@ IK_ITERATIONS: Final = 800
 IK_DAMPING: Final = 1e-3
 #: Placed tilts whose settled grasp is a success (see the module docstring).
 GOAL_TILTS_DEG: Final = (45.0, 70.0)
+#: Gaps (m) between the slid box's far face and the wall in Side goal states: from where the
+#: goal grasp's hand clears the wall (6 cm; 7 cm leaves a centimetre) to 3 cm beyond that.
+SIDE_GOAL_GAPS_M: Final = (0.07, 0.10)
 #: Env steps with zero action that let the placed box come to rest on the finger.
 SETTLE_STEPS: Final = 5
 #: Seed of the random actions of ``walked_goal_snapshots`` (its own stream, so the walks are the
@@ -109,12 +120,38 @@ def place_goal_grasp(
     hand where it is. ``reset`` is what the episode's ``reset()`` returned; it must be Ground's."""
     if env.occlusion_type != "ground":
         raise ValueError(f"goal grasps are placed on Ground episodes; this one is {env.occlusion_type!r}")
-    model, data, ids = env.model, env.data, env.ids
     obs, info = reset
     half = 0.5 * np.asarray(info["object_size"], dtype=np.float64)
     # 1 mm off the wall and floor, so the box starts free of contact and drops into place.
     box = leaning_box_pose(tilt, half, float(info["wall_x"]) - 0.001, float(info["floor_z"]) + 0.001)
-    target = goal_grip_pose(box, np.asarray(obs["desired_goal"], dtype=np.float64))
+    _place_box_and_arm(env, box, np.asarray(obs["desired_goal"], dtype=np.float64), margin)
+
+
+def place_side_goal_grasp(
+    env: OccludedGraspEnv,
+    reset: tuple[dict[str, FloatArray], dict[str, Any]],
+    gap: float,
+    *,
+    margin: float = 0.1,
+) -> None:
+    """Slide the episode's box (as it lies at the start) until its far face is ``gap`` m from
+    the far wall and put the arm at its goal grasp, as ``place_goal_grasp`` does. ``reset`` is
+    what a Side or None episode's ``reset()`` returned."""
+    if env.occlusion_type not in ("side", "none"):
+        raise ValueError(
+            f"side goal grasps are placed on Side or None episodes; this one is {env.occlusion_type!r}"
+        )
+    obs, info = reset
+    box = np.asarray(info["object_pose"], dtype=np.float64).copy()
+    box[0] = float(info["wall_x"]) - gap - 0.5 * float(info["object_size"][0])
+    _place_box_and_arm(env, box, np.asarray(obs["desired_goal"], dtype=np.float64), margin)
+
+
+def _place_box_and_arm(env: OccludedGraspEnv, box: FloatArray, goal: FloatArray, margin: float) -> None:
+    """Set the box to ``box`` (pose, wxyz), the arm to the IK solution of ``goal`` on it, and
+    let the controller hold the hand there."""
+    model, data, ids = env.model, env.data, env.ids
+    target = goal_grip_pose(box, goal)
     limits = (ids.arm_joint_low + margin, ids.arm_joint_high - margin)
     scratch = mujoco.MjData(model)
     joints, _, _ = clamped_ik(model, scratch, ids.arm_qpos, ids.arm_dofs, ids.grip_site, target, limits)
@@ -123,6 +160,14 @@ def place_goal_grasp(
     data.qvel[:] = 0.0
     mujoco.mj_forward(model, data)
     env.controller.hold_current_pose()
+
+
+def goal_snapshots(env: OccludedGraspEnv, count: int) -> list[tuple[EpisodeSnapshot, FloatArray]]:
+    """``count`` settled goal-grasp states of the env's task: Ground's (``ground_goal_snapshots``)
+    where the env has Ground episodes (Mixed included), else Side's (``side_goal_snapshots``)."""
+    if "ground" in env.occlusion_types:
+        return ground_goal_snapshots(env, count)
+    return side_goal_snapshots(env, count)
 
 
 def ground_goal_snapshots(env: OccludedGraspEnv, count: int) -> list[tuple[EpisodeSnapshot, FloatArray]]:
@@ -134,25 +179,55 @@ def ground_goal_snapshots(env: OccludedGraspEnv, count: int) -> list[tuple[Episo
     after settling; raises ``ValueError`` if none does (e.g. a box or arm this does not fit).
     The env is left mid-episode: reset it before use.
     """
-    if count < 1:
-        raise ValueError(f"count={count!r} must be >= 1")
     if "ground" not in env.occlusion_types:
         raise ValueError(f"goal states need Ground episodes; this env has {list(env.occlusion_types)}")
     low, high = GOAL_TILTS_DEG
-    tilts = np.linspace(low, high, count) if count > 1 else np.array([0.5 * (low + high)])
+    return _settled_goals(
+        env, "ground", np.radians(_spread(low, high, count)), place_goal_grasp, unit="rad of tilt"
+    )
+
+
+def side_goal_snapshots(env: OccludedGraspEnv, count: int) -> list[tuple[EpisodeSnapshot, FloatArray]]:
+    """``count`` settled Side (or None) goal-grasp states, the box's gaps to the wall spread
+    evenly over ``SIDE_GOAL_GAPS_M``; otherwise as ``ground_goal_snapshots``."""
+    kinds = [kind for kind in ("side", "none") if kind in env.occlusion_types]
+    if not kinds:
+        raise ValueError(
+            f"side goal states need Side or None episodes; this env has {list(env.occlusion_types)}"
+        )
+    gaps = _spread(*SIDE_GOAL_GAPS_M, count)
+    return _settled_goals(env, kinds[0], gaps, place_side_goal_grasp, unit="m of gap")
+
+
+def _spread(low: float, high: float, count: int) -> FloatArray:
+    if count < 1:
+        raise ValueError(f"count={count!r} must be >= 1")
+    return np.linspace(low, high, count) if count > 1 else np.array([0.5 * (low + high)])
+
+
+def _settled_goals(
+    env: OccludedGraspEnv,
+    kind: str,
+    placements: FloatArray,
+    place: Callable[..., None],
+    unit: str,
+) -> list[tuple[EpisodeSnapshot, FloatArray]]:
+    """One goal state per placement value (each in a fresh ``kind`` episode, settled for
+    ``SETTLE_STEPS``), kept where the env reports a success."""
     snapshots: list[tuple[EpisodeSnapshot, FloatArray]] = []
     zero = np.zeros(env.action_space.shape)
-    for i, tilt in enumerate(tilts):
-        reset = env.reset(seed=GOAL_STATE_SEED_BASE + i, options={"occlusion_type": "ground"})
+    for i, value in enumerate(placements):
+        reset = env.reset(seed=GOAL_STATE_SEED_BASE + i, options={"occlusion_type": kind})
         origin = np.array(reset[1]["object_pose"][:3], dtype=np.float64)
-        place_goal_grasp(env, reset, math.radians(float(tilt)))
+        place(env, reset, float(value))
         for _ in range(SETTLE_STEPS):
             _, _, _, _, info = env.step(zero)
         if bool(info["is_success"]):
             snapshots.append((env.snapshot(), origin))
     if not snapshots:
         raise ValueError(
-            f"none of the {count} goal grasps placed at {tilts.tolist()}° settled into a success"
+            f"none of the {len(placements)} {kind} goal grasps placed at {placements.tolist()} "
+            f"({unit}) settled into a success"
         )
     return snapshots
 
