@@ -7,7 +7,7 @@ import torchrl
 from tensordict import TensorDict
 from torch import nn
 from torchrl.data import HERReplayBuffer, LazyTensorStorage
-from torchrl.objectives import SACLoss
+from torchrl.objectives import CrossQLoss, SACLoss
 
 from occluded_grasp_agents.models import NetworkSpec, make_actor, make_critic
 from occluded_grasp_agents.torchrl_internals import PRIVATE_HOOKS, TESTED_TORCHRL
@@ -45,3 +45,16 @@ def test_actor_and_critic_have_the_layout_the_direct_loss_reads() -> None:
     assert isinstance(dict(actor.module[1].distribution_kwargs), dict)
     layers = dict(critic.module.named_children())
     assert any(isinstance(layer, nn.Linear) for layer in layers.values())
+
+
+def test_the_losses_target_entropy_is_their_buffer_so_filling_it_moves_the_target() -> None:
+    for loss_class in (SACLoss, CrossQLoss):
+        loss = loss_class(
+            actor_network=make_actor(SPEC),
+            qvalue_network=make_critic(SPEC),
+            num_qvalue_nets=2,
+            target_entropy=-6.0,
+        )
+        loss.target_entropy.fill_(-9.0)
+        assert float(loss.target_entropy) == -9.0, f"{loss_class.__name__}.target_entropy is a copy"
+        assert float(loss.state_dict()["_target_entropy"]) == -9.0

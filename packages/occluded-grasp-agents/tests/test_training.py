@@ -535,3 +535,30 @@ def test_side_goal_states_seed_a_side_run_s_curriculum(tmp_path: Path) -> None:
         float(line.split(",")[1]) for line in (scalars / "train_episode_restarted.csv").read_text().split()
     ]
     assert 1.0 in restarted
+
+
+def test_the_target_entropy_anneals_with_the_env_steps(tmp_path: Path) -> None:
+    config = tiny_config(
+        target_entropy_per_dim=-0.5, target_entropy_end_per_dim=-2.0, target_entropy_anneal_steps=100
+    )
+    assert [config.target_entropy_at(t) for t in (0, 50, 100, 400)] == pytest.approx(
+        [-0.5, -1.25, -2.0, -2.0]
+    )
+    assert tiny_config(target_entropy_per_dim=-0.5).target_entropy_at(10_000) == -0.5  # off by default
+    trainer = train(
+        tmp_path / "run",
+        total_steps=160,
+        target_entropy_per_dim=-0.5,
+        target_entropy_end_per_dim=-2.0,
+        target_entropy_anneal_steps=80,
+    )
+    scalars = tmp_path / "run" / "logs" / "csv" / "scalars" / "train"
+    targets = [
+        float(line.split(",")[1]) for line in (scalars / "train_target_entropy.csv").read_text().split()
+    ]
+    assert targets == pytest.approx([-3.0, -7.5, -12.0, -12.0])  # six action dimensions, a 40-step batch each
+    assert float(trainer.loss.target_entropy) == pytest.approx(-12.0)
+    with pytest.raises(ValueError, match=r"target_entropy_anneal_steps=-1 must be >= 0"):
+        tiny_config(target_entropy_anneal_steps=-1).validate()
+    with pytest.raises(ValueError, match=r"target_entropy_end_per_dim=1.0 must be finite and < ln 2"):
+        tiny_config(target_entropy_end_per_dim=1.0).validate()

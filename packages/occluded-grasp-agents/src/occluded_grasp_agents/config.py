@@ -69,6 +69,15 @@ class TrainConfig:
         "the temperature's target policy entropy per action dimension (nats); -1 gives SAC's "
         "usual -|A|, as in the original; higher keeps training actions noisier",
     )
+    target_entropy_end_per_dim: float = _f(
+        -1.0, "the target entropy per dimension after --target-entropy-anneal-steps (with it > 0)"
+    )
+    target_entropy_anneal_steps: int = _f(
+        0,
+        "env steps over which the target entropy moves linearly from --target-entropy-per-dim to "
+        "--target-entropy-end-per-dim, then stays, so the training actions end closer to the "
+        "mean action the evaluations run (0: it stays at --target-entropy-per-dim)",
+    )
     noise_beta: float = _f(
         0.0,
         "colored exploration noise: the training actions' Gaussian noise has power spectrum 1/f^beta "
@@ -214,6 +223,13 @@ class TrainConfig:
                 f"{MAX_ENTROPY_PER_DIM:.4f}, the entropy of a uniform action in [-1, 1]",
             ),
             (
+                self.target_entropy_anneal_steps >= 0
+                and -math.inf < self.target_entropy_end_per_dim < MAX_ENTROPY_PER_DIM,
+                f"target_entropy_anneal_steps={self.target_entropy_anneal_steps} must be >= 0; "
+                f"target_entropy_end_per_dim={self.target_entropy_end_per_dim} must be finite and "
+                f"< ln 2 = {MAX_ENTROPY_PER_DIM:.4f}",
+            ),
+            (
                 self.algorithm in ALGORITHMS,
                 f"algorithm={self.algorithm!r}; allowed: {list(ALGORITHMS)}",
             ),
@@ -338,6 +354,17 @@ class TrainConfig:
             return self.restart_prob
         done = min(1.0, env_steps / self.restart_anneal_steps)
         return self.restart_prob + (self.restart_prob_end - self.restart_prob) * done
+
+    def target_entropy_at(self, env_steps: int) -> float:
+        """The target entropy per action dimension for the batch that begins at ``env_steps``
+        (a function of the step alone, as ``restart_fraction``)."""
+        if self.target_entropy_anneal_steps == 0:
+            return self.target_entropy_per_dim
+        done = min(1.0, env_steps / self.target_entropy_anneal_steps)
+        return (
+            self.target_entropy_per_dim
+            + (self.target_entropy_end_per_dim - self.target_entropy_per_dim) * done
+        )
 
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

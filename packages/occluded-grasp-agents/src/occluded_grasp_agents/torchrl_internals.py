@@ -32,6 +32,11 @@ PRIVATE_HOOKS: Final[dict[str, tuple[str, str]]] = {
         "direct_loss",
         "the actor's MLP, parameter extractor and TanhNormal settings, to redo SACLoss's forward pass",
     ),
+    "SACLoss.target_entropy, CrossQLoss.target_entropy (the loss's ``_target_entropy`` buffer)": (
+        "trainer",
+        "move the temperature's target in place for --target-entropy-anneal-steps; the losses take "
+        "a fixed target at construction",
+    ),
     "ValueOperator.module.named_children()": (
         "direct_loss",
         "the critic MLP's layers, applied directly to SACLoss's stacked critic parameters",

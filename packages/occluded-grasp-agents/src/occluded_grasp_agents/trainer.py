@@ -386,6 +386,9 @@ class Trainer:
         if self.curriculum is not None:
             self.curriculum.enabled = trial is None  # ADR trials measure the task from its start
             self.curriculum.states.restart_prob = cfg.restart_fraction(p.env_steps)
+        if cfg.target_entropy_anneal_steps:
+            # The loss's own target (a buffer, saved with it), moved in place.
+            self.loss.target_entropy.fill_(cfg.target_entropy_at(p.env_steps) * self.spec.action_dim)
         self.collector.exploration_type = (
             ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
         )
@@ -447,6 +450,8 @@ class Trainer:
             out["train_episode_restarted"] = float(episodes[:, -1]["next", "restarted"].float().mean())
             out["train_archive_cells"] = float(len(self.curriculum.archive))
             out["train_restart_prob"] = self.curriculum.states.restart_prob
+        if cfg.target_entropy_anneal_steps:
+            out["train_target_entropy"] = float(self.loss.target_entropy)
         if trial is not None and trial_score is not None and self.adr is not None:
             out[f"trial_{self.adr.boundaries[trial.boundary].name}"] = trial_score
         for key in ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy"):
