@@ -8,7 +8,10 @@ noise, torch seeded with the episode's seed) on seeds 3,000,000 + i (apart from 
 checkpoint choice and the reported evaluations), on the env id the policy names. Per policy:
 the mean over episodes of the box's largest tilt (the angle between its z axis and the
 world's), its final tilt, how far it moved (x, y, z, m), the final position and orientation
-errors of the grasp, and the success rate.
+errors of the grasp, and the success rate. Each episode's row also holds the final occlusion
+penalty, where the grip site ends relative to the goal grasp's (world x, y, z, m), and how many
+of the last steps the grip site stood still (moved < 1 mm per step): a policy that stalls
+against the box before the grasp shows a long still tail at a fixed offset.
 A learner that has found the Ground task's tipping tips the box about 45-65 degrees against the
 wall; one that has not pushes it a few degrees or sideways.
 """
@@ -28,7 +31,7 @@ import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.io import write_json
 from occluded_grasp_agents.policy import LoadedPolicy, load_policy
 from occluded_grasp_env.env import MAX_EPISODE_STEPS
-from occluded_grasp_env.goal_states import ground_goal_snapshots
+from occluded_grasp_env.goal_states import goal_grip_pose, goal_snapshots
 
 SEED_BASE = 3_000_000
 
@@ -52,18 +55,26 @@ def probe(
 ) -> dict[str, Any]:
     policy = load_policy(policy_dir)
     env = gymnasium.make(policy.manifest["env_id"], **policy.manifest.get("env_kwargs", {}))
-    starts = ground_goal_snapshots(env.unwrapped, episodes) if from_goal_states else []  # type: ignore[arg-type]
+    scene = env.unwrapped
+    starts = goal_snapshots(scene, episodes) if from_goal_states else []  # type: ignore[arg-type]
     rows = []
     for episode in range(episodes):
         options = {"start_from": starts[episode][0]} if starts else None
         obs, info = env.reset(seed=SEED_BASE + episode, options=options)
         torch.manual_seed(SEED_BASE + episode)
         start = np.asarray(info["object_pose"][:3]).copy()
-        tilts = []
+        tilts, sites = [], []
         for _ in range(MAX_EPISODE_STEPS):
             action = sampled_action(policy, obs) if stochastic else policy.act(obs)
             obs, _, _, _, info = env.step(action)
             tilts.append(tilt_deg(np.asarray(info["object_pose"][3:])))
+            sites.append(scene.data.site_xpos[scene.ids.grip_site].copy())  # type: ignore[attr-defined]
+        goal_site, _ = goal_grip_pose(
+            np.asarray(info["object_pose"], dtype=np.float64),
+            np.asarray(obs["desired_goal"], dtype=np.float64),
+        )
+        moves = np.linalg.norm(np.diff(np.asarray(sites), axis=0), axis=1)
+        still = int(np.argmax(moves[::-1] >= 1e-3)) if (moves >= 1e-3).any() else len(moves)
         rows.append(
             {
                 "max_tilt_deg": max(tilts),
@@ -72,6 +83,9 @@ def probe(
                 "pos_diff_cm": float(info["pos_diff_cm"]),
                 "rot_diff_deg": float(info["rot_diff_deg"]),
                 "success": bool(info["is_success"]),
+                "occlusion_penalty": float(info["occlusion_penalty"]),
+                "grip_offset_m": (sites[-1] - goal_site).tolist(),
+                "still_final_steps": still,
             }
         )
     env.close()
@@ -80,7 +94,13 @@ def probe(
         for key in ("max_tilt_deg", "final_tilt_deg", "pos_diff_cm", "rot_diff_deg", "success")
     }
     mean["shift_m"] = np.mean([r["shift_m"] for r in rows], axis=0).tolist()
-    return {"policy": str(policy_dir), "stochastic": stochastic, "episodes": rows, "mean": mean}
+    return {
+        "policy": str(policy_dir),
+        "env_steps": policy.manifest.get("env_steps"),
+        "stochastic": stochastic,
+        "episodes": rows,
+        "mean": mean,
+    }
 
 
 def main() -> None:
@@ -93,8 +113,9 @@ def main() -> None:
     parser.add_argument(
         "--from-goal-states",
         action="store_true",
-        help="start each episode from a settled goal grasp (occluded_grasp_env.goal_states, tilts "
-        "spread over 45-70 degrees) instead of the task's start: does the policy keep the grasp?",
+        help="start each episode from a settled goal grasp (occluded_grasp_env.goal_states: Ground's "
+        "tilted 45-70 degrees, Side's slid 7-10 cm off the wall) instead of the task's start: does "
+        "the policy keep the grasp?",
     )
     parser.add_argument(
         "--stochastic",
