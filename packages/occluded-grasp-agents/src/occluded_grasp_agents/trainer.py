@@ -16,7 +16,7 @@ import time
 import warnings
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
 import gymnasium
 import numpy as np
@@ -358,7 +358,14 @@ class Trainer:
                 ) from err
             if not isinstance(err, (EOFError, BrokenPipeError, ConnectionError, RuntimeError)):
                 raise
-            dead = _dead_workers(getattr(self.collector, "procs", []))
+            procs = getattr(self.collector, "procs", [])
+            dead = _dead_workers(procs)
+            # A killed worker's pipe closes while the kernel tears it down, a moment before the
+            # process can be reaped as dead: a reset or EOF may come first, so give it that moment.
+            deadline = time.monotonic() + WORKER_REAP_SECONDS
+            while not dead and isinstance(err, (EOFError, ConnectionError)) and time.monotonic() < deadline:
+                time.sleep(0.05)
+                dead = _dead_workers(procs)
             # TorchRL closes every worker once it finds a dead one, and names it in its error.
             dead += re.findall(r"worker \d+ \(exit code -?\d+\)", str(err))
             if not dead:
@@ -681,6 +688,10 @@ def _is_lost_ray_actor(err: BaseException) -> bool:
     import ray
 
     return isinstance(err, (ray.exceptions.RayActorError, ray.exceptions.ActorUnavailableError))
+
+
+#: How long a broken connection to a collector worker waits for the worker to show as dead.
+WORKER_REAP_SECONDS: Final = 5.0
 
 
 def _dead_workers(procs: list[Any]) -> list[str]:
