@@ -74,3 +74,10 @@ def pushed_box_archive(env_id: str = "OccludedGrasp-None-v1") -> dict[str, Any]:
         obs, _, _, _, info = env.step(move_towards(obs["observation"], start + np.array(offset)))
     env.close()
     return env.state_dict()
+
+
+def logged(run: Path, name: str) -> list[float]:
+    """The values of one CSV scalar log of a run (``name`` like ``"train/train_success"``)."""
+    group, scalar = name.split("/")
+    path = run / "logs" / "csv" / "scalars" / group / f"{scalar}.csv"
+    return [float(line.split(",")[1]) for line in path.read_text().split()]

@@ -10,7 +10,7 @@ import gymnasium
 import numpy as np
 import pytest
 import torch
-from agent_helpers import pushed_box_archive, tiny_config, train
+from agent_helpers import logged, pushed_box_archive, tiny_config, train
 from safetensors.torch import load_file
 
 from occluded_grasp_agents import load_policy
@@ -324,10 +324,8 @@ def test_start_state_curriculum_restarts_episodes_and_resumes_bit_for_bit(tmp_pa
 def test_goal_states_seed_the_curriculum_so_training_sees_successes(tmp_path: Path) -> None:
     trainer = train(tmp_path / "run", total_steps=240, restart_prob=0.5, restart_goal_states=2)
     assert trainer.config.restart_goal_states == 2
-    scalars = tmp_path / "run" / "logs" / "csv" / "scalars" / "train"
-    restarted = [
-        float(line.split(",")[1]) for line in (scalars / "train_episode_restarted.csv").read_text().split()
-    ]
+    run_dir = tmp_path / "run"
+    restarted = logged(run_dir, "train/train_episode_restarted")
     assert 1.0 in restarted  # some episodes began from the seeded goal states (or from cells found from them)
     state = trainer.curriculum.state_dict()  # type: ignore[union-attr]
     goal = [c for c in state["cells"] if c["cell"] == list(GOAL_CELL)]
@@ -358,10 +356,8 @@ def test_the_curriculum_runs_on_the_vector_env_and_resumes_bit_for_bit(tmp_path:
     assert isinstance(full.curriculum, VectorRestartFromVisited)
     assert len(full.curriculum.archive[GOAL_CELL]) == 4  # two goal states, one walk from each
     assert full.curriculum.state_dict() == resumed.curriculum.state_dict()  # type: ignore[union-attr]
-    scalars = tmp_path / "full" / "logs" / "csv" / "scalars" / "train"
-    flags = [
-        float(line.split(",")[1]) for line in (scalars / "train_episode_restarted.csv").read_text().split()
-    ]
+    run_dir = tmp_path / "full"
+    flags = logged(run_dir, "train/train_episode_restarted")
     assert any(flag > 0.0 for flag in flags)  # episodes began at the goal states
     for name in ("actor.safetensors", "critic.safetensors"):
         a = load_file(str(tmp_path / "full" / "policy" / name))
@@ -502,13 +498,9 @@ def test_the_restart_fraction_anneals_with_the_env_steps(tmp_path: Path) -> None
     trainer = train(
         tmp_path / "run", total_steps=240, restart_prob=0.5, restart_goal_states=2, restart_anneal_steps=120
     )
-    scalars = tmp_path / "run" / "logs" / "csv" / "scalars" / "train"
-    fractions = [
-        float(line.split(",")[1]) for line in (scalars / "train_restart_prob.csv").read_text().split()
-    ]
-    restarted = [
-        float(line.split(",")[1]) for line in (scalars / "train_episode_restarted.csv").read_text().split()
-    ]
+    run_dir = tmp_path / "run"
+    fractions = logged(run_dir, "train/train_restart_prob")
+    restarted = logged(run_dir, "train/train_episode_restarted")
     assert fractions == pytest.approx([0.5, 1 / 3, 1 / 6, 0.0, 0.0, 0.0])  # one 40-step batch each
     assert restarted[3:] == [0.0, 0.0, 0.0]  # from 120 steps on every episode starts at the task's start
     assert trainer.curriculum is not None and trainer.curriculum.states.restart_prob == 0.0
@@ -530,10 +522,8 @@ def test_side_goal_states_seed_a_side_run_s_curriculum(tmp_path: Path) -> None:
     )
     goal = trainer.curriculum.archive[GOAL_CELL]  # type: ignore[union-attr]
     assert [snapshot.occlusion_type for snapshot, _ in goal] == ["side", "side"]
-    scalars = tmp_path / "side" / "logs" / "csv" / "scalars" / "train"
-    restarted = [
-        float(line.split(",")[1]) for line in (scalars / "train_episode_restarted.csv").read_text().split()
-    ]
+    run_dir = tmp_path / "side"
+    restarted = logged(run_dir, "train/train_episode_restarted")
     assert 1.0 in restarted
 
 
@@ -552,10 +542,8 @@ def test_the_target_entropy_anneals_with_the_env_steps(tmp_path: Path) -> None:
         target_entropy_end_per_dim=-2.0,
         target_entropy_anneal_steps=80,
     )
-    scalars = tmp_path / "run" / "logs" / "csv" / "scalars" / "train"
-    targets = [
-        float(line.split(",")[1]) for line in (scalars / "train_target_entropy.csv").read_text().split()
-    ]
+    run_dir = tmp_path / "run"
+    targets = logged(run_dir, "train/train_target_entropy")
     assert targets == pytest.approx([-3.0, -7.5, -12.0, -12.0])  # six action dimensions, a 40-step batch each
     assert float(trainer.loss.target_entropy) == pytest.approx(-12.0)
     with pytest.raises(ValueError, match=r"target_entropy_anneal_steps=-1 must be >= 0"):

@@ -182,9 +182,11 @@ def ground_goal_snapshots(env: OccludedGraspEnv, count: int) -> list[tuple[Episo
     if "ground" not in env.occlusion_types:
         raise ValueError(f"goal states need Ground episodes; this env has {list(env.occlusion_types)}")
     low, high = GOAL_TILTS_DEG
-    return _settled_goals(
-        env, "ground", np.radians(_spread(low, high, count)), place_goal_grasp, unit="rad of tilt"
-    )
+
+    def place_at_degrees(env: OccludedGraspEnv, reset: Any, tilt_deg: float) -> None:
+        place_goal_grasp(env, reset, math.radians(tilt_deg))
+
+    return _settled_goals(env, "ground", _spread(low, high, count), place_at_degrees, unit="° of tilt")
 
 
 def side_goal_snapshots(env: OccludedGraspEnv, count: int) -> list[tuple[EpisodeSnapshot, FloatArray]]:
