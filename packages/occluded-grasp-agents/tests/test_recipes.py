@@ -23,6 +23,7 @@ from occluded_grasp_env.registration import TASKS
 #: The sweep the Results page reports for Ground's default recipe (run with its settings as flags).
 RECIPE_SWEEPS = Path(__file__).resolve().parents[3] / "docs" / "results" / "recipes"
 MEASURED_GROUND_SWEEP = RECIPE_SWEEPS / "ground-v1-goal50-utd3-clamp-rot86-walk3"
+MEASURED_SIDE_CURRICULUM_SWEEP = RECIPE_SWEEPS / "side-v1-curriculum"
 
 
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
@@ -88,6 +89,19 @@ def test_grounds_default_recipe_is_the_one_its_published_sweep_ran() -> None:
         assert differing <= {"recipe", "seed", "threads", "progress"}, (run.name, differing)
 
 
+def test_the_side_curriculum_is_the_one_its_published_screen_ran() -> None:
+    """``--recipe side-curriculum`` names the settings the Side curriculum screen ran as flags
+    over ``ground-curriculum``, so the levers table's Side row is what the name gives."""
+    named = dataclasses.asdict(recipe_config("OccludedGrasp-Side-v1", "side-curriculum"))
+    runs = sorted(MEASURED_SIDE_CURRICULUM_SWEEP.glob("seed-*"))
+    assert runs
+    for run in runs:
+        published = dataclasses.asdict(TrainConfig.from_json(json.loads((run / "config.json").read_text())))
+        differing = {field for field in named if named[field] != published[field]}
+        assert differing <= {"recipe", "seed", "threads", "progress"}, (run.name, differing)
+    assert named["restart_shift_bins"] == 5 and RECIPES["ground-curriculum"].get("restart_shift_bins") is None
+
+
 def test_the_shipped_ground_policys_recipe_stays_as_it_was() -> None:
     """``--recipe ground`` reruns the shipped Ground policy's settings (the journal's commands
     build on it), so the new default must not have changed it."""
@@ -97,7 +111,7 @@ def test_the_shipped_ground_policys_recipe_stays_as_it_was() -> None:
 
 
 def test_bad_recipes_and_ids_are_named() -> None:
-    allowed = r"\['base', 'ground', 'ground-curriculum', 'side', 'crossq'\]"
+    allowed = r"\['base', 'ground', 'ground-curriculum', 'side', 'side-curriculum', 'crossq'\]"
     with pytest.raises(ValueError, match=rf"recipe='fast'; allowed: {allowed}"):
         recipe_config("OccludedGrasp-Ground-v1", "fast")
     with pytest.raises(ValueError, match="env_id='CartPole-v1' is not an occluded-grasp id"):

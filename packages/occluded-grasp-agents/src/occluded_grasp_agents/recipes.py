@@ -32,6 +32,18 @@ _GROUND: Final[dict[str, Any]] = {
     "direct_loss": True,
 }
 
+_GROUND_CURRICULUM: Final[dict[str, Any]] = {
+    **_GROUND,
+    "updates_per_step": 3.0,
+    "batched_sampling": True,
+    "restart_prob": 0.5,
+    "restart_goal_states": 8,
+    "restart_goal_share": 0.5,
+    "restart_goal_walks": 3,
+    "restart_goal_walk_steps": 10,
+    "env_kwargs": {"joint_limit_mode": "clamp", "alpha2": 8.6},
+}
+
 RECIPES: Final[dict[str, dict[str, Any]]] = {
     # TrainConfig's own defaults: one update per env step. Learns neither Ground nor Side in 60k
     # env steps; kept as the plain SAC + HER baseline.
@@ -45,19 +57,14 @@ RECIPES: Final[dict[str, dict[str, Any]]] = {
     # part of a command at the joint limits, and the rotation error weighed as the success test
     # weighs it (10° like 3 cm). Reached ≥ 90 % within 60k steps in 3 of seeds 0-4 on -v1, every
     # seed's final policy 55-100 %; the journal's "Goal states walked off the grasp".
-    "ground-curriculum": {
-        **_GROUND,
-        "updates_per_step": 3.0,
-        "batched_sampling": True,
-        "restart_prob": 0.5,
-        "restart_goal_states": 8,
-        "restart_goal_share": 0.5,
-        "restart_goal_walks": 3,
-        "restart_goal_walk_steps": 10,
-        "env_kwargs": {"joint_limit_mode": "clamp", "alpha2": 8.6},
-    },
+    "ground-curriculum": _GROUND_CURRICULUM,
     # The shipped Side policy's recipe: three updates per env step.
     "side": {**_MEASURED, "updates_per_step": 3.0},
+    # Ground's curriculum on Side: its goal states are the box slid 7-10 cm off the wall with the
+    # arm at the grasp, and the visited states are archived by where the box was pushed (5 cells
+    # of shift) as well as its tilt, since a Side box slides instead of tipping. Reached >= 90 %
+    # earlier than ``side`` on the seeds screened; the journal's "A reverse curriculum for Side".
+    "side-curriculum": {**_GROUND_CURRICULUM, "restart_shift_bins": 5},
     # CrossQ (Bhatt et al. 2024) as its authors run it, at this project's network size: one
     # update per env step, batch-renormalised critics without targets, the actor and temperature
     # every third update, Adam's beta1 0.5, learning rates 1e-3; the Ground recipe's entropy
