@@ -10,8 +10,9 @@ the mean over episodes of the box's largest tilt (the angle between its z axis a
 world's), its final tilt, how far it moved (x, y, z, m), the final position and orientation
 errors of the grasp, and the success rate. Each episode's row also holds the final occlusion
 penalty, where the grip site ends relative to the goal grasp's (world x, y, z, m), and how many
-of the last steps the grip site stood still (moved < 1 mm per step): a policy that stalls
-against the box before the grasp shows a long still tail at a fixed offset.
+of the last steps the grip site stood still (moved < 1 mm per step), the last action, and the
+bodies touching the box at the end: a policy that stalls against the box before the grasp shows
+a long still tail at a fixed offset, and its last action and contacts say what holds it.
 A learner that has found the Ground task's tipping tips the box about 45-65 degrees against the
 wall; one that has not pushes it a few degrees or sideways.
 """
@@ -23,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium
+import mujoco
 import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
@@ -40,6 +42,18 @@ def tilt_deg(quat: np.ndarray) -> float:
     """Angle between the box's z axis and the world's (degrees), from its (w, x, y, z) quaternion."""
     _, x, y, _ = quat
     return float(np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0))))
+
+
+def bodies_touching_box(scene: Any) -> list[str]:
+    """Names of the bodies in contact with the box now (the bin's floor among them when it rests)."""
+    model, data, box = scene.model, scene.data, scene.ids.object_body
+    touching = set()
+    for contact in data.contact[: data.ncon]:
+        bodies = (int(model.geom_bodyid[contact.geom1]), int(model.geom_bodyid[contact.geom2]))
+        if box in bodies:
+            other = bodies[1] if bodies[0] == box else bodies[0]
+            touching.add(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, other) or f"body {other}")
+    return sorted(touching)
 
 
 def sampled_action(policy: LoadedPolicy, obs: dict[str, np.ndarray]) -> np.ndarray:
@@ -86,6 +100,8 @@ def probe(
                 "occlusion_penalty": float(info["occlusion_penalty"]),
                 "grip_offset_m": (sites[-1] - goal_site).tolist(),
                 "still_final_steps": still,
+                "final_action": np.asarray(action, dtype=np.float64).tolist(),
+                "final_box_contacts": bodies_touching_box(scene),
             }
         )
     env.close()
