@@ -9,10 +9,11 @@ checkpoint choice and the reported evaluations), on the env id the policy names.
 the mean over episodes of the box's largest tilt (the angle between its z axis and the
 world's), its final tilt, how far it moved (x, y, z, m), the final position and orientation
 errors of the grasp, and the success rate. Each episode's row also holds the final occlusion
-penalty, where the grip site ends relative to the goal grasp's (world x, y, z, m), and how many
-of the last steps the grip site stood still (moved < 1 mm per step), the last action, and the
-bodies touching the box at the end: a policy that stalls against the box before the grasp shows
-a long still tail at a fixed offset, and its last action and contacts say what holds it.
+penalty, where the grip site ends relative to the goal grasp's (world x, y, z, m), how many
+of the last steps the grip site stood still (moved < 1 mm per step) and how many goals the
+controller found infeasible meanwhile, the last action, and the bodies touching the box at the
+end: a policy that stalls against the box before the grasp shows a long still tail at a fixed
+offset, and its last action, contacts and infeasible goals say what holds it.
 A learner that has found the Ground task's tipping tips the box about 45-65 degrees against the
 wall; one that has not pushes it a few degrees or sideways.
 """
@@ -77,10 +78,12 @@ def probe(
         obs, info = env.reset(seed=SEED_BASE + episode, options=options)
         torch.manual_seed(SEED_BASE + episode)
         start = np.asarray(info["object_pose"][:3]).copy()
-        tilts, sites = [], []
+        tilts, sites, infeasible = [], [], []
         for _ in range(MAX_EPISODE_STEPS):
             action = sampled_action(policy, obs) if stochastic else policy.act(obs)
+            before = scene.controller.rejected_goals  # type: ignore[attr-defined]
             obs, _, _, _, info = env.step(action)
+            infeasible.append(scene.controller.rejected_goals - before)  # type: ignore[attr-defined]
             tilts.append(tilt_deg(np.asarray(info["object_pose"][3:])))
             sites.append(scene.data.site_xpos[scene.ids.grip_site].copy())  # type: ignore[attr-defined]
         goal_site, _ = goal_grip_pose(
@@ -100,6 +103,11 @@ def probe(
                 "occlusion_penalty": float(info["occlusion_penalty"]),
                 "grip_offset_m": (sites[-1] - goal_site).tolist(),
                 "still_final_steps": still,
+                # Goals the controller found infeasible (rejected, or clamped to the joint limits)
+                # during that still tail: a hand held by the limits, not by contact.
+                "infeasible_goals_while_still": int(sum(infeasible[len(infeasible) - still :]))
+                if still
+                else 0,
                 "final_action": np.asarray(action, dtype=np.float64).tolist(),
                 "final_box_contacts": bodies_touching_box(scene),
             }
