@@ -1,7 +1,7 @@
 """What a policy does with the box: tilt, shift and the final distance to the grasp, per episode.
 
     python experiments/policy_probe.py RUN/best_policy [...] [--episodes 10] [--json FILE]
-        [--from-goal-states] [--stochastic]
+        [--from-goal-states] [--stochastic] [--env-kwargs JSON]
 
 Deterministic episodes (``--stochastic``: actions sampled from the policy's distribution, white
 noise, torch seeded with the episode's seed) on seeds 3,000,000 + i (apart from training,
@@ -21,6 +21,7 @@ wall; one that has not pushes it a few degrees or sideways.
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 from typing import Any
 
@@ -66,10 +67,14 @@ def sampled_action(policy: LoadedPolicy, obs: dict[str, np.ndarray]) -> np.ndarr
 
 
 def probe(
-    policy_dir: Path, episodes: int, from_goal_states: bool = False, stochastic: bool = False
+    policy_dir: Path,
+    episodes: int,
+    from_goal_states: bool = False,
+    stochastic: bool = False,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     policy = load_policy(policy_dir)
-    env = gymnasium.make(policy.manifest["env_id"], **policy.manifest.get("env_kwargs", {}))
+    env = gymnasium.make(policy.manifest["env_id"], **{**policy.env_kwargs, **(env_kwargs or {})})
     scene = env.unwrapped
     starts = goal_snapshots(scene, episodes) if from_goal_states else []  # type: ignore[arg-type]
     rows = []
@@ -122,6 +127,7 @@ def probe(
         "policy": str(policy_dir),
         "env_steps": policy.manifest.get("env_steps"),
         "stochastic": stochastic,
+        "env_kwargs": {**policy.env_kwargs, **(env_kwargs or {})},
         "episodes": rows,
         "mean": mean,
     }
@@ -142,6 +148,11 @@ def main() -> None:
         "the policy keep the grasp?",
     )
     parser.add_argument(
+        "--env-kwargs",
+        default="{}",
+        help="JSON env arguments over the policy's own, e.g. '{\"joint_limit_margin\": 0.05}'",
+    )
+    parser.add_argument(
         "--stochastic",
         action="store_true",
         help="sample the actions from the policy's distribution instead of taking its mean",
@@ -149,7 +160,16 @@ def main() -> None:
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: must be >= 1")
-    results = [probe(path, args.episodes, args.from_goal_states, args.stochastic) for path in args.policies]
+    try:
+        overrides = json.loads(args.env_kwargs)
+    except json.JSONDecodeError as error:
+        parser.error(f"--env-kwargs {args.env_kwargs!r}: not JSON ({error})")
+    if not isinstance(overrides, dict):
+        parser.error(f"--env-kwargs {args.env_kwargs!r}: must be a JSON object")
+    results = [
+        probe(path, args.episodes, args.from_goal_states, args.stochastic, overrides)
+        for path in args.policies
+    ]
     header = (
         "policy",
         "max tilt (°)",
