@@ -39,7 +39,8 @@ def test_every_registered_id_has_its_tasks_recipe(env_id: str) -> None:
 def test_ground_and_side_default_to_their_own_recipes() -> None:
     assert default_recipe("OccludedGrasp-Ground-v1") == "ground-curriculum"
     assert default_recipe("OccludedGrasp-Ground-v0") == "ground-curriculum"
-    assert default_recipe("OccludedGrasp-Side-v1") == "side"
+    assert default_recipe("OccludedGrasp-Side-v1") == "side-curriculum"
+    assert default_recipe("OccludedGrasp-None-v1") == "side"
     assert set(TASK_RECIPES) == set(TASKS.values())
     assert config_from_argv([]).recipe == default_recipe(TrainConfig().env_id)
 
@@ -56,9 +57,9 @@ def test_flags_override_the_recipe_in_any_spelling() -> None:
     assert base == TrainConfig(env_id="OccludedGrasp-Ground-v1", recipe="base")
 
 
-def test_env_arguments_merge_with_the_recipes_key_by_key(monkeypatch: pytest.MonkeyPatch) -> None:
-    recipe = {**RECIPES["side"], "env_kwargs": {"joint_limit_mode": "clamp", "alpha2": 8.6}}
-    monkeypatch.setitem(RECIPES, "side", recipe)
+def test_env_arguments_merge_with_the_recipes_key_by_key() -> None:
+    recipe = RECIPES[default_recipe("OccludedGrasp-Side-v1")]
+    assert recipe["env_kwargs"] == {"joint_limit_mode": "clamp", "alpha2": 8.6}
     config = config_from_argv(["--env-id", "OccludedGrasp-Side-v1", "--env-kwargs", '{"alpha2": 2.0}'])
     assert config.env_kwargs == {"joint_limit_mode": "clamp", "alpha2": 2.0}
     assert config_from_argv(["--env-id", "OccludedGrasp-Side-v1"]).env_kwargs == recipe["env_kwargs"]
@@ -127,7 +128,8 @@ def test_the_run_records_the_resolved_recipe(tmp_path: Path) -> None:
     tiny += ["--buffer-size", "100", "--eval-episodes", "1", "--no-progress", "--threads", "1"]
     assert train_main(["--env-id", "OccludedGrasp-Side-v1", "--out", str(tmp_path / "run"), *tiny]) == 0
     saved = json.loads((tmp_path / "run" / "config.json").read_text())
-    assert saved["recipe"] == "side" and saved["updates_per_step"] == RECIPES["side"]["updates_per_step"]
+    assert saved["recipe"] == "side-curriculum" and saved["restart_shift_bins"] == 5
+    assert saved["updates_per_step"] == RECIPES["side-curriculum"]["updates_per_step"]
     assert saved["eval_episodes"] == 1  # the flag over the recipe's 20
 
 

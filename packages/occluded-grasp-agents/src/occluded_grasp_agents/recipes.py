@@ -1,8 +1,9 @@
 """Named training recipes: the settings that make a task learn, over ``TrainConfig``'s defaults.
 
 ``occluded-grasp-train --env-id OccludedGrasp-Ground-v1 --out DIR`` runs the task's recipe (the
-``ground-curriculum`` one); ``--recipe NAME`` picks another, and any flag given on the command
-line overrides the recipe's value (``--env-kwargs`` key by key: a recipe's env arguments stay unless named).
+``ground-curriculum`` one; Side's is ``side-curriculum``); ``--recipe NAME`` picks another, and
+any flag given on the command line overrides the recipe's value (``--env-kwargs`` key by key: a
+recipe's env arguments stay unless named).
 The config a run saves (``config.json``) holds every resolved field and the recipe's name.
 ``recipe_config()`` does the same in Python.
 
@@ -60,10 +61,11 @@ RECIPES: Final[dict[str, dict[str, Any]]] = {
     "ground-curriculum": _GROUND_CURRICULUM,
     # The shipped Side policy's recipe: three updates per env step.
     "side": {**_MEASURED, "updates_per_step": 3.0},
-    # Ground's curriculum on Side: its goal states are the box slid 7-10 cm off the wall with the
-    # arm at the grasp, and the visited states are archived by where the box was pushed (5 cells
-    # of shift) as well as its tilt, since a Side box slides instead of tipping. Reached >= 90 %
-    # earlier than ``side`` on the seeds screened; the journal's "A reverse curriculum for Side".
+    # Side's default: Ground's curriculum, whose goal states on Side are the box slid 7-10 cm off
+    # the wall with the arm at the grasp, and the visited states archived by how far the box was
+    # pushed (5 cells of shift) as well as its tilt, since a Side box slides instead of tipping.
+    # Reached >= 90 % within 60k steps on every seed run so far, earlier than ``side`` on the
+    # same seeds, with the same swings after; the journal's "A reverse curriculum for Side".
     "side-curriculum": {**_GROUND_CURRICULUM, "restart_shift_bins": 5},
     # CrossQ (Bhatt et al. 2024) as its authors run it, at this project's network size: one
     # update per env step, batch-renormalised critics without targets, the actor and temperature
@@ -84,11 +86,12 @@ RECIPES: Final[dict[str, dict[str, Any]]] = {
         "vmap_critics": False,
     },
 }
-#: Each task's recipe (by the env's ``occlusion`` setting). None is Side's box without the wall,
-#: Mixed holds Ground's case, the harder one.
+#: Each task's recipe (by the env's ``occlusion`` setting). None is Side's box without the wall
+#: (nothing to push away, so it keeps the curriculum-free ``side``); Mixed holds Ground's case,
+#: the harder one.
 TASK_RECIPES: Final[dict[str, str]] = {
     "ground": "ground-curriculum",
-    "side": "side",
+    "side": "side-curriculum",
     "none": "side",
     "mixed": "ground-curriculum",
 }
