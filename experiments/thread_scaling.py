@@ -12,7 +12,9 @@ For the in-process cases it also prints how long a call of the compiled control 
 wall time (the loop plus the wait to take the GIL back after it) and in the calling thread's CPU
 time (``time.thread_time``: the loop's own work, without the wait). Their difference is time lost
 to the GIL hand-over; a CPU time that grows with the thread count is the loop itself running
-slower.
+slower. On Linux it also counts the machine's TLB shootdowns during each case (from
+``/proc/interrupts``): a thread that unmaps memory interrupts every other core running the same
+process, which two processes would not suffer.
 
     python experiments/thread_scaling.py [--repeats 4] [--steps 60]
 """
@@ -77,6 +79,19 @@ def _fixed_halves(pin: bool) -> Callable[..., list[Any]]:
 Timing = tuple[float, float, float]  # env steps/s, ms per loop call (wall), ms (thread CPU)
 
 
+def tlb_shootdowns() -> int | None:
+    """The machine's TLB shootdowns so far, over all cores (Linux; None elsewhere)."""
+    try:
+        with open("/proc/interrupts") as interrupts:
+            for line in interrupts:
+                name, *counts = line.split()
+                if name == "TLB:":
+                    return sum(int(count) for count in counts if count.isdigit())
+    except OSError:
+        pass
+    return None
+
+
 def in_process(threads: int, steps: int, stepper_map: Callable[..., list[Any]] | None) -> Timing:
     """Env steps/s and the mean milliseconds per compiled-loop call, wall and thread CPU."""
     shipped = WorldStepper._map
@@ -118,9 +133,14 @@ def main() -> None:
     in_process(1, 1, None)  # loads the compiled loop, so that no case's timing includes it
     rates: dict[str, list[float]] = {name: [] for name in cases}
     loop_ms: dict[str, list[tuple[float, float]]] = {name: [] for name in cases}
+    shootdowns: dict[str, int] = dict.fromkeys(cases, 0)
     for repeat in range(args.repeats):
         for name, case in cases.items():
+            before = tlb_shootdowns()
             rate, wall, cpu = case()
+            after = tlb_shootdowns()
+            if before is not None and after is not None:
+                shootdowns[name] += after - before
             rates[name].append(rate)
             loop_ms[name].append((wall, cpu))
         one = rates["1 thread"][-1]
@@ -132,7 +152,8 @@ def main() -> None:
         ratio = float(np.median(np.array(rates[name]) / baseline))
         wall, cpu = np.median(np.array(loop_ms[name]), axis=0)
         loop = "" if np.isnan(wall) else f", compiled loop {wall:.2f} ms per call ({cpu:.2f} ms thread CPU)"
-        print(f"  {name:32s} {np.median(rates[name]):6.0f} env steps/s, {ratio:.2f}x one thread{loop}")
+        tlb = "" if tlb_shootdowns() is None else f", {shootdowns[name]} TLB shootdowns in all"
+        print(f"  {name:32s} {np.median(rates[name]):6.0f} env steps/s, {ratio:.2f}x one thread{loop}{tlb}")
 
 
 if __name__ == "__main__":
