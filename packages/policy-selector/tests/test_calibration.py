@@ -19,6 +19,7 @@ from policy_selector.calibration import (
     CRITIC_FILE,
     apply_calibration,
     calibrate,
+    common_discount,
     save_calibration,
     shipped_calibration,
 )
@@ -89,6 +90,37 @@ def test_a_missing_calibration_names_what_is_there(calibration: Path) -> None:
     message = r"no calibration for policy 'top' \(found: \['ground', 'side'\]\)"
     with pytest.raises(FileNotFoundError, match=message):
         apply_calibration({"top": load_policy("side")}, calibration)
+
+
+def test_policies_trained_at_other_discounts_are_fitted_at_one_given() -> None:
+    ground, side = load_policy("ground"), load_policy("side")
+    side.manifest["train_config"]["gamma"] = 0.95
+    policies = {"ground": ground, "side": side}
+    message = r"trained at different discounts \{'ground': 0.99, 'side': 0.95\}.*calibrate --gamma G"
+    with pytest.raises(ValueError, match=message):
+        calibrate(policies, scenarios=("side",), episodes=1, config=TINY)
+    assert common_discount(policies, FQEConfig(gamma=0.97)).gamma == 0.97
+    assert common_discount({"ground": ground}, TINY).gamma == 0.99  # the one training γ
+
+
+def test_a_calibration_fitted_at_two_discounts_is_refused(calibration: Path, tmp_path: Path) -> None:
+    mixed = tmp_path / "mixed"
+    shutil.copytree(calibration, mixed)
+    meta_path = mixed / "side" / CALIBRATION_FILE
+    meta = json.loads(meta_path.read_text())
+    meta["fqe"]["gamma"] = 0.95
+    meta_path.write_text(json.dumps(meta))
+    policies = {"ground": load_policy("ground"), "side": load_policy("side")}
+    with pytest.raises(ValueError, match=r"different discounts \{'ground': 0.99, 'side': 0.95\}"):
+        apply_calibration(policies, mixed)
+
+
+def test_calibrate_command_refuses_a_discount_out_of_range(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit):
+        main(["calibrate", "--out", str(tmp_path), "--gamma", "1.5"])
+    assert r"gamma=1.5 must be in [0, 1)" in capsys.readouterr().err
 
 
 def test_unknown_calibration_scenarios_are_refused() -> None:

@@ -11,7 +11,7 @@ evaluates (by SHA-256), so a calibration cannot be applied to another policy by 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any, Final, cast
@@ -71,14 +71,16 @@ def calibrate(
     """Re-fit every policy's critics on all ``scenarios``; load them and describe each fit.
 
     Returns, per policy name, what ``save_calibration`` writes: the re-fitted ``critic_state``
-    and JSON fields describing the fit. The policies' critics are replaced in place.
+    and JSON fields describing the fit. The policies' critics are replaced in place. Every
+    policy is fitted at one discount (``config.gamma``, else the γ they were all trained with),
+    since the rule compares their values.
     """
     unknown = [s for s in scenarios if s not in SINGLE_TYPE_SCENARIOS]
     if unknown:
         raise ValueError(f"scenarios {unknown} unknown; allowed: {list(SINGLE_TYPE_SCENARIOS)}")
     if not scenarios:
         raise ValueError("calibrate needs at least one scenario")
-    config = config or FQEConfig()
+    config = common_discount(policies, config or FQEConfig())
     records: dict[str, dict[str, Any]] = {}
     for name, policy in policies.items():
         rollouts = {
@@ -122,6 +124,22 @@ def calibrate(
     return records
 
 
+def common_discount(policies: Mapping[str, LoadedPolicy], config: FQEConfig) -> FQEConfig:
+    """``config`` with the one γ every policy's critics are fitted at: its own if set, else the
+    policies' training γ, which must then agree (values at γ 0.95 and 0.99 are sums over ~20 and
+    ~100 steps of reward: the Q-value rule would compare horizons, not policies)."""
+    if config.gamma is not None:
+        return config
+    trained = {name: float(policy.manifest["train_config"]["gamma"]) for name, policy in policies.items()}
+    if len(set(trained.values())) > 1:
+        raise ValueError(
+            f"the policies were trained at different discounts {trained}: their values are not "
+            "comparable at each one's own; give one (FQEConfig(gamma=...), "
+            "`policy-selector calibrate --gamma G`)"
+        )
+    return replace(config, gamma=next(iter(trained.values()), None))
+
+
 def first_step_q(policy: LoadedPolicy, transitions: TensorDictBase) -> float:
     """Mean ``q_value`` of the episodes' first observations and the actions taken there."""
     first = transitions[transitions["step"] == 0]
@@ -159,7 +177,9 @@ def save_calibration(folder: Path, records: Mapping[str, Mapping[str, Any]]) -> 
 
 
 def apply_calibration(policies: Mapping[str, LoadedPolicy], folder: Path) -> None:
-    """Load ``folder/<name>/``'s critics into each policy, after checking they belong to it."""
+    """Load ``folder/<name>/``'s critics into each policy, after checking they belong to it and
+    were all fitted at one discount."""
+    discounts: dict[str, float] = {}
     for name, policy in policies.items():
         source = folder / name
         meta_path = source / CALIBRATION_FILE
@@ -177,6 +197,12 @@ def apply_calibration(policies: Mapping[str, LoadedPolicy], folder: Path) -> Non
         if sha256(critic_path) != meta["critic_sha256"]:
             raise ValueError(
                 f"{critic_path}: SHA-256 differs from {CALIBRATION_FILE} (truncated or replaced)"
+            )
+        discounts[name] = float(meta["fqe"]["gamma"])
+        if len(set(discounts.values())) > 1:
+            raise ValueError(
+                f"{folder}: critics fitted at different discounts {discounts}; their values are not "
+                "comparable: run `policy-selector calibrate` for these policies with one --gamma"
             )
         policy.load_critics(load_tensors(critic_path), critic_path)
 

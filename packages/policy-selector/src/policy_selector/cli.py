@@ -145,6 +145,13 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse.Argument
         help=f"rollouts per policy and scenario (seeds {CALIBRATION_SEED_BASE} + i)",
     )
     fit.add_argument("--updates", type=int, default=20_000, help="critic gradient steps per policy")
+    fit.add_argument(
+        "--gamma",
+        type=float,
+        default=None,
+        help="the one discount every policy is fitted at (default: the policies' training γ, "
+        "which must then agree)",
+    )
     fit.add_argument("--seed", type=int, default=0, help="torch seed of the fit")
     fit.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     return parser, {"demo": demo, "evaluate": evaluate, "grid": grid, "calibrate": fit}
@@ -267,7 +274,7 @@ def _calibrate(args: argparse.Namespace) -> int:
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    config = FQEConfig(updates=args.updates, seed=args.seed)
+    config = FQEConfig(updates=args.updates, seed=args.seed, gamma=args.gamma)
     policies = {"ground": load_policy(args.ground), "side": load_policy(args.side)}
     records = calibrate(policies, scenarios=args.scenario, episodes=args.episodes, config=config, log=print)
     for record in records.values():
