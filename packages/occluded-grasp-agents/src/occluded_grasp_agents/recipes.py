@@ -63,10 +63,12 @@ RECIPES: Final[dict[str, dict[str, Any]]] = {
     "side": {**_MEASURED, "updates_per_step": 3.0},
     # Side's default: Ground's curriculum, whose goal states on Side are the box slid 7-10 cm off
     # the wall with the arm at the grasp, and the visited states archived by how far the box was
-    # pushed (5 cells of shift) as well as its tilt, since a Side box slides instead of tipping.
-    # Reached >= 90 % within 60k steps on every seed run so far, earlier than ``side`` on the
-    # same seeds, with the same swings after; the journal's "A reverse curriculum for Side".
-    "side-curriculum": {**_GROUND_CURRICULUM, "restart_shift_bins": 5},
+    # pushed (5 cells of shift) as well as its tilt, since a Side box slides instead of tipping;
+    # and a discount of 0.95 (values of ~20 steps, not ~100), under which the final policies
+    # centre the fingers round the box instead of stopping with one on its edge at the 3 cm
+    # threshold. The journal's "A reverse curriculum for Side" and "A shorter horizon". (Ground
+    # keeps 0.99: at 0.95 it never once succeeded from the task's start by 37k steps.)
+    "side-curriculum": {**_GROUND_CURRICULUM, "restart_shift_bins": 5, "gamma": 0.95},
     # CrossQ (Bhatt et al. 2024) as its authors run it, at this project's network size: one
     # update per env step, batch-renormalised critics without targets, the actor and temperature
     # every third update, Adam's beta1 0.5, learning rates 1e-3; the Ground recipe's entropy
