@@ -13,7 +13,7 @@ from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.evaluate import EVAL_SEED_BASE
 from occluded_grasp_agents.fqe import FQEConfig
 from occluded_grasp_env import version_of
-from policy_selector import from_pretrained
+from policy_selector import from_checkpoints, from_pretrained
 from policy_selector.calibration import (
     CALIBRATION_FILE,
     CRITIC_FILE,
@@ -113,6 +113,18 @@ def test_a_calibration_fitted_at_two_discounts_is_refused(calibration: Path, tmp
     policies = {"ground": load_policy("ground"), "side": load_policy("side")}
     with pytest.raises(ValueError, match=r"different discounts \{'ground': 0.99, 'side': 0.95\}"):
         apply_calibration(policies, mixed)
+
+
+def test_the_qvalue_rule_refuses_trained_critics_of_different_discounts(tmp_path: Path) -> None:
+    side = tmp_path / "side-gamma095"
+    shutil.copytree(load_policy("side").folder, side)
+    manifest = json.loads((side / "manifest.json").read_text())
+    manifest["train_config"]["gamma"] = 0.95
+    (side / "manifest.json").write_text(json.dumps(manifest))
+    sources = {"ground": "ground", "side": side}
+    with pytest.raises(ValueError, match=r"selector='qvalue' over trained critics of different discounts"):
+        from_checkpoints("qvalue", sources)
+    assert from_checkpoints("size", sources).policies.keys() == {"ground", "side"}
 
 
 def test_calibrate_command_refuses_a_discount_out_of_range(

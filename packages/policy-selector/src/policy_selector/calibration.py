@@ -130,7 +130,7 @@ def common_discount(policies: Mapping[str, LoadedPolicy], config: FQEConfig) -> 
     ~100 steps of reward: the Q-value rule would compare horizons, not policies)."""
     if config.gamma is not None:
         return config
-    trained = {name: float(policy.manifest["train_config"]["gamma"]) for name, policy in policies.items()}
+    trained = training_discounts(policies)
     if len(set(trained.values())) > 1:
         raise ValueError(
             f"the policies were trained at different discounts {trained}: their values are not "
@@ -138,6 +138,11 @@ def common_discount(policies: Mapping[str, LoadedPolicy], config: FQEConfig) -> 
             "`policy-selector calibrate --gamma G`)"
         )
     return replace(config, gamma=next(iter(trained.values()), None))
+
+
+def training_discounts(policies: Mapping[str, LoadedPolicy]) -> dict[str, float]:
+    """Each policy's training γ, from its manifest: the scale of its trained critic's values."""
+    return {name: float(policy.manifest["train_config"]["gamma"]) for name, policy in policies.items()}
 
 
 def first_step_q(policy: LoadedPolicy, transitions: TensorDictBase) -> float:

@@ -7,9 +7,14 @@ from pathlib import Path
 
 from occluded_grasp_agents import load_policy, pretrained_names
 from occluded_grasp_agents.policy import LoadedPolicy
-from policy_selector.calibration import PRETRAINED_SOURCES, apply_calibration, shipped_calibration
+from policy_selector.calibration import (
+    PRETRAINED_SOURCES,
+    apply_calibration,
+    shipped_calibration,
+    training_discounts,
+)
 from policy_selector.selector_policy import SelectorPolicy
-from policy_selector.selectors import make_selector
+from policy_selector.selectors import QValueSelector, make_selector
 
 
 def load_candidates(
@@ -29,8 +34,22 @@ def load_candidates(
 def from_checkpoints(
     selector: str, sources: Mapping[str, str | Path], *, calibration: Path | None = None
 ) -> SelectorPolicy:
-    """The ``selector`` rule over ``load_candidates(sources, calibration=calibration)``."""
-    return SelectorPolicy(load_candidates(sources, calibration=calibration), make_selector(selector))
+    """The ``selector`` rule over ``load_candidates(sources, calibration=calibration)``.
+
+    The Q-value rule over trained critics refuses policies trained at different discounts:
+    their values sum different horizons of reward (a calibration fits them at one).
+    """
+    rule = make_selector(selector)
+    policies = load_candidates(sources, calibration=calibration)
+    if isinstance(rule, QValueSelector) and calibration is None:
+        discounts = training_discounts(policies)
+        if len(set(discounts.values())) > 1:
+            raise ValueError(
+                f"selector={selector!r} over trained critics of different discounts {discounts}: "
+                "their values are not comparable; calibrate them at one "
+                "(`policy-selector calibrate --gamma G`) and pass the calibration"
+            )
+    return SelectorPolicy(policies, rule)
 
 
 def from_pretrained(selector: str, *, calibrated: bool = True) -> SelectorPolicy:
