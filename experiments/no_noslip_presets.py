@@ -52,7 +52,7 @@ def main() -> int:
         for timeconst in args.timeconst:
             if timeconst and timeconst < 2 * timestep:
                 parser.error(
-                    f"--timeconst {timeconst:g} < 2 x --timestep {timestep:g}: MuJoCo would stiffen it"
+                    f"--timeconst {timeconst:g} < 2 x --timestep {timestep:g}: MuJoCo would raise it to that"
                 )
     env_module.compile_scene = _compile_with_timeconst  # type: ignore[attr-defined]
     fast = physics.PRESETS["fast"]

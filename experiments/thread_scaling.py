@@ -134,13 +134,13 @@ def main() -> None:
     rates: dict[str, list[float]] = {name: [] for name in cases}
     loop_ms: dict[str, list[tuple[float, float]]] = {name: [] for name in cases}
     shootdowns: dict[str, int] = dict.fromkeys(cases, 0)
+    counts_tlb = tlb_shootdowns() is not None
     for repeat in range(args.repeats):
         for name, case in cases.items():
             before = tlb_shootdowns()
             rate, wall, cpu = case()
-            after = tlb_shootdowns()
-            if before is not None and after is not None:
-                shootdowns[name] += after - before
+            if counts_tlb:
+                shootdowns[name] += (tlb_shootdowns() or 0) - (before or 0)
             rates[name].append(rate)
             loop_ms[name].append((wall, cpu))
         one = rates["1 thread"][-1]
@@ -152,7 +152,7 @@ def main() -> None:
         ratio = float(np.median(np.array(rates[name]) / baseline))
         wall, cpu = np.median(np.array(loop_ms[name]), axis=0)
         loop = "" if np.isnan(wall) else f", compiled loop {wall:.2f} ms per call ({cpu:.2f} ms thread CPU)"
-        tlb = "" if tlb_shootdowns() is None else f", {shootdowns[name]} TLB shootdowns in all"
+        tlb = f", {shootdowns[name]} TLB shootdowns in all" if counts_tlb else ""
         print(f"  {name:32s} {np.median(rates[name]):6.0f} env steps/s, {ratio:.2f}x one thread{loop}{tlb}")
 
 
