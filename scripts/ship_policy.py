@@ -1,11 +1,17 @@
-"""Evaluate a finished training run and ship its policy as a named pretrained policy.
+"""Choose a checkpoint among finished training runs, evaluate it, and ship it as a named policy.
 
-    python scripts/ship_policy.py RUN_DIR --name ground [--checkpoint best_policy] [--episodes 100]
-        [--also OccludedGrasp-None-v0] [--command "occluded-grasp-train ..."]
+    python scripts/ship_policy.py RUN_DIR [RUN_DIR ...] --name ground
+        [--checkpoint best_policy policy] [--validation-episodes 50] [--episodes 100]
+        [--also OccludedGrasp-None-v1] [--command "occluded-grasp-train ... --seed {seed} ..."]
+        [--dry-run]
 
-It runs the evaluations the results page reports, each with grasp-and-lift after the policy
-phase (the trained env with fast physics, the same under ``physics="reference"``, and any
-``--also`` envs), then writes, each atomically:
+With more than one candidate (runs × ``--checkpoint`` folders), each is scored on validation
+episodes of its own (``occluded_grasp_agents.checkpoint_choice``: seeds 3,000,000 + i, in every
+case below) and the best by its rule is shipped; the choice never sees the evaluation episodes.
+The chosen one then runs the evaluations the results page reports, each with grasp-and-lift
+after the policy phase (the trained env with fast physics, the same under
+``physics="reference"``, and any ``--also`` envs; seeds 1,000,000 + i), and the script writes,
+each atomically:
 
 * ``packages/occluded-grasp-agents/src/occluded_grasp_agents/pretrained/NAME/``: the weights and
   the manifest, extended with the evaluation, the training summary and the machine;
@@ -54,18 +60,14 @@ def training_summary(run: Path, threshold: float = 0.9) -> dict[str, Any]:
 
 
 def evaluate(policy: Any, episodes: int, also: list[str]) -> dict[str, Any]:
+    from occluded_grasp_agents.checkpoint_choice import evaluation_cases
     from occluded_grasp_agents.evaluate import run_episodes, summarize
 
     # The policy-phase success is decided before the lift starts, so one run gives both numbers.
-    cases: list[tuple[str, str, dict[str, Any]]] = [
-        ("fast", policy.env_id, {}),
-        ("reference", policy.env_id, {"physics": "reference"}),
-    ]
-    cases += [(env_id, env_id, {}) for env_id in also]
     out = {}
-    for name, env_id, extra in cases:
+    for case in evaluation_cases(policy.env_id, policy.env_kwargs, also):
+        name, env_id, kwargs = case.name, case.env_id, dict(case.env_kwargs)
         start = time.perf_counter()
-        kwargs = {**policy.env_kwargs, **extra}
         results = run_episodes(policy.act, env_id, kwargs, episodes, lift=True)
         summary = summarize(results)
         out[name] = {
@@ -78,31 +80,94 @@ def evaluate(policy: Any, episodes: int, also: list[str]) -> dict[str, Any]:
         }
         lift_text = f", lift {summary.lift_rate:.0%}" if summary.lift_rate is not None else ""
         seconds = time.perf_counter() - start
-        print(f"{name:15s} {env_id}: success {summary.success_rate:.0%}{lift_text} ({seconds:.0f} s)")
+        print(
+            f"{name:15s} {env_id}: success {summary.success_rate:.0%}{lift_text} ({seconds:.0f} s)",
+            flush=True,
+        )
     return out
+
+
+def choose_candidate(
+    candidates: list[tuple[Path, str]], episodes: int, also: list[str]
+) -> tuple[Path, str, dict[str, Any] | None]:
+    """The candidate to ship and the record of the choice (None with one candidate)."""
+    from occluded_grasp_agents.checkpoint_choice import (
+        RULE,
+        VALIDATION_SEED_BASE,
+        choose,
+        evaluation_cases,
+        score_candidate,
+    )
+    from occluded_grasp_agents.policy import load_policy
+
+    if len(candidates) == 1:
+        return (*candidates[0], None)
+    scores = []
+    for run, checkpoint in candidates:
+        policy = load_policy(run / checkpoint)
+        start = time.perf_counter()
+        cases = evaluation_cases(policy.env_id, policy.env_kwargs, also)
+        score = score_candidate(
+            policy.act, str(run / checkpoint), policy.manifest["env_steps"], cases, episodes
+        )
+        scores.append(score)
+        worst = score.key()
+        print(
+            f"validate {run / checkpoint} ({score.env_steps} steps): worst success {worst[0]:.0%}, "
+            f"worst lift {worst[1]:.0%} ({time.perf_counter() - start:.0f} s)",
+            flush=True,
+        )
+    best = choose(scores)
+    chosen = candidates[scores.index(best)]
+    record = {
+        "rule": RULE,
+        "validation_episodes": episodes,
+        "validation_first_seed": VALIDATION_SEED_BASE,
+        "chosen": best.checkpoint,
+        "candidates": [score.to_json() for score in scores],
+    }
+    return (*chosen, record)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("run", type=Path, help="a finished run folder (occluded-grasp-train --out)")
+    parser.add_argument(
+        "runs", type=Path, nargs="+", help="finished run folders (occluded-grasp-train --out)"
+    )
     parser.add_argument("--name", required=True, help="pretrained policy name, e.g. ground")
     parser.add_argument(
         "--checkpoint",
-        default="best_policy",
+        nargs="+",
+        default=["best_policy"],
         choices=("best_policy", "policy"),
-        help="the run's best evaluated policy or its latest one",
+        help="each run's best evaluated policy, its latest one, or both as candidates",
+    )
+    parser.add_argument(
+        "--validation-episodes", type=int, default=50, help="validation episodes per case and candidate"
     )
     parser.add_argument("--episodes", type=int, default=100, help="episodes per evaluation")
     parser.add_argument("--also", nargs="*", default=[], help="more env ids to evaluate on (with lift)")
-    parser.add_argument("--command", default="", help="the training command, recorded in the manifest")
+    parser.add_argument(
+        "--command",
+        default="",
+        help="the training command, recorded in the manifest ({seed} becomes the chosen run's seed)",
+    )
+    parser.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="choose and evaluate, print what would be shipped as JSON, write nothing",
+    )
     args = parser.parse_args(argv)
     if not args.name.isidentifier():
         parser.error(f"--name {args.name!r}: must be a plain identifier")
-    source = args.run / args.checkpoint
-    if not (source / "manifest.json").is_file():
-        parser.error(f"{args.run}: no {args.checkpoint}/manifest.json (not a training run folder)")
+    if args.validation_episodes < 1:
+        parser.error(f"--validation-episodes {args.validation_episodes}: must be >= 1")
+    candidates = [(run, checkpoint) for run in args.runs for checkpoint in dict.fromkeys(args.checkpoint)]
+    for run, checkpoint in candidates:
+        if not (run / checkpoint / "manifest.json").is_file():
+            parser.error(f"{run}: no {checkpoint}/manifest.json (not a training run folder)")
     os.environ.setdefault("MUJOCO_GL", "egl")
     from occluded_grasp_agents.checkpoint import ACTOR_FILE, CRITIC_FILE
     from occluded_grasp_agents.io import write_folder_atomically, write_json
@@ -110,18 +175,26 @@ def main(argv: list[str] | None = None) -> int:
     from occluded_grasp_agents.plot import plot_runs
     from occluded_grasp_agents.policy import load_policy
 
+    run, checkpoint, selection = choose_candidate(candidates, args.validation_episodes, args.also)
+    source = run / checkpoint
     policy = load_policy(source)
     evaluation = evaluate(policy, args.episodes, args.also)
+    seed = policy.manifest["train_config"]["seed"]
     extra = {
         "evaluation": evaluation,
         "training": {
-            **training_summary(args.run),
-            "checkpoint": args.checkpoint,
+            **training_summary(run),
+            "checkpoint": checkpoint,
             "checkpoint_env_steps": policy.manifest["env_steps"],
-            "command": args.command,
+            "command": args.command.replace("{seed}", str(seed)),
+            **({"selection": selection} if selection is not None else {}),
         },
         "machine": describe_machine(),
     }
+
+    if args.dry_run:
+        print(json.dumps({"would_ship": str(source), **extra}, indent=2))
+        return 0
 
     def fill_policy(tmp: Path) -> None:
         for name in (ACTOR_FILE, CRITIC_FILE):
@@ -133,10 +206,10 @@ def main(argv: list[str] | None = None) -> int:
         # config.json it was started with.
         write_json(tmp / "config.json", policy.manifest["train_config"])
         for scalar in SHIPPED_SCALARS:
-            csv = args.run / "logs" / "csv" / "scalars" / f"{scalar}.csv"
+            csv = run / "logs" / "csv" / "scalars" / f"{scalar}.csv"
             if csv.is_file():
                 shutil.copy2(csv, tmp / (scalar.replace("/", "_") + ".csv"))
-        plot_runs([args.run], tmp / "curves.png")
+        plot_runs([run], tmp / "curves.png")
         write_json(tmp / "evaluation.json", extra)
 
     write_folder_atomically(PRETRAINED / args.name, fill_policy)

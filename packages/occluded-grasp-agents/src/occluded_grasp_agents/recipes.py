@@ -20,10 +20,16 @@ from typing import Any, Final
 from occluded_grasp_agents.config import TrainConfig, parse_config_arguments
 from occluded_grasp_env import ENV_IDS
 
+#: The recipes' training evaluations use seeds from here on, apart from the 100 that
+#: ``occluded-grasp-eval`` reports (1,000,000 + i), so ``best_policy/`` never sees them.
+RECIPE_EVAL_SEED_BASE: Final[int] = 2_000_000
 #: The settings shared by the tuned recipes: 20-episode evaluations (a 90 % threshold on 10
-#: episodes is too coarse) on seeds disjoint from the 100 that ``occluded-grasp-eval`` reports
-#: (so the checkpoint choice never sees them), and a buffer that a 60k-step run never overwrites.
-_MEASURED: Final[dict[str, Any]] = {"eval_episodes": 20, "eval_seed_base": 2_000_000, "buffer_size": 200_000}
+#: episodes is too coarse) on those seeds, and a buffer that a 60k-step run never overwrites.
+_MEASURED: Final[dict[str, Any]] = {
+    "eval_episodes": 20,
+    "eval_seed_base": RECIPE_EVAL_SEED_BASE,
+    "buffer_size": 200_000,
+}
 
 _GROUND: Final[dict[str, Any]] = {
     **_MEASURED,
