@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import imageio.v3 as iio
 import pytest
 
 from policy_selector.cli import main
@@ -21,6 +22,10 @@ def test_demo_runs_both_selectors_with_the_shipped_calibration(
     assert "critics for the Q-value rule: shipped" in capsys.readouterr().out
     for name in ("ground.mp4", "side.mp4", "none.mp4", "montage.png", "results.json"):
         assert (out / name).stat().st_size > 0, name
+    for scenario in ("ground", "side", "none"):  # the animation: the whole episode, as the video
+        gif = iio.imread(out / f"{scenario}.gif", index=None)
+        assert gif.shape[0] == iio.imread(out / f"{scenario}.mp4", index=None).shape[0] > 40
+        assert gif.shape[1:3] == (64, 64)
     payload = json.loads((out / "results.json").read_text())
     assert payload["calibration"] == "shipped"
     for selector in ("size", "qvalue"):

@@ -6,6 +6,8 @@ grasp-and-lift at the end, prints the DeepRob report's Table II/III layout, rend
 episode of each scenario under the first selector, and writes, each file atomically:
 
 * ``OUT/<scenario>.mp4``: the rendered episode, captioned with the chosen policy;
+* ``OUT/<scenario>.gif``: the same frames as an animation a web page shows inline (the docs'
+  animations are these files);
 * ``OUT/montage.png``: first, middle and last frame of each of those episodes;
 * ``OUT/results.json``: every summary and every episode.
 """
@@ -21,7 +23,7 @@ from typing import Any, Final
 import numpy as np
 
 from occluded_grasp_agents.io import write_json
-from occluded_grasp_agents.media import write_png
+from occluded_grasp_agents.media import write_png, write_video
 from policy_selector.calibration import describe_calibration
 from policy_selector.evaluate import format_table, run_scenario, summarize_scenario
 from policy_selector.loading import from_checkpoints
@@ -73,6 +75,7 @@ def run_demo(
                 frames=frames,
             )
             if record:
+                write_video(out / f"{scenario}.gif", frames)
                 stills.append(np.concatenate([frames[0], frames[len(frames) // 2], frames[-1]], axis=1))
             summaries.append(summarize_scenario(scenario, results))
             results_by_scenario[scenario] = [asdict(r) for r in results]
@@ -86,6 +89,6 @@ def run_demo(
     results_path = out / "results.json"
     write_json(results_path, payload)
     seconds = time.perf_counter() - start
-    videos = ", ".join(f"{s}.mp4" for s in scenarios)
+    videos = ", ".join(f"{s}.mp4/.gif" for s in scenarios)
     log(f"wrote {videos}, {montage} and {results_path} ({seconds:.0f} s)")
     return payload
