@@ -6,6 +6,7 @@ Three sets of episode seeds stay apart. A run's training evaluations (the recipe
 is judged by, or keep the luck that made one run's 20 evaluation episodes look best, so every
 candidate is scored here on a third set, ``VALIDATION_SEED_BASE + i``, in every case it will be
 reported in (the task under fast and reference physics, and any other task it must serve).
+The selector's critic calibration rolls out on the same third set; neither reports a number.
 """
 
 from __future__ import annotations
