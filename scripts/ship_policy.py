@@ -1,11 +1,15 @@
 """Choose a checkpoint among finished training runs, evaluate it, and ship it as a named policy.
 
     python scripts/ship_policy.py RUN_DIR [RUN_DIR ...] --name ground
-        [--checkpoint best_policy policy] [--validation-episodes 50] [--episodes 100]
+        [--checkpoint best_policy policy evaluations] [--min-training-success 0.9]
+        [--validation-episodes 50] [--episodes 100]
         [--also OccludedGrasp-None-v1] [--command "occluded-grasp-train ... --seed {seed} ..."]
         [--dry-run]
 
-With more than one candidate (runs × ``--checkpoint`` folders), each is scored on validation
+Candidates are each run's ``--checkpoint`` folders: ``best_policy``, the final ``policy``, and with
+``evaluations`` every evaluation's policy a run kept (``--keep-eval-policies``) whose training
+evaluation reached ``--min-training-success``; the same weights count once. With more than one
+candidate, each is scored on validation
 episodes of its own (``occluded_grasp_agents.checkpoint_choice``: seeds 3,000,000 + i, in every
 case below) and the best by its rule is shipped; the choice never sees the evaluation episodes.
 The chosen one then runs the evaluations the results page reports, each with grasp-and-lift
@@ -87,6 +91,40 @@ def evaluate(policy: Any, episodes: int, also: list[str]) -> dict[str, Any]:
     return out
 
 
+def list_candidates(
+    runs: list[Path], checkpoints: list[str], min_training_success: float
+) -> list[tuple[Path, str]]:
+    """(run, checkpoint folder) pairs, each set of actor weights once; SystemExit names a
+    missing folder."""
+    from occluded_grasp_agents.trainer import EVALUATIONS_DIR
+
+    candidates, seen = [], set()
+    for run in runs:
+        for name in dict.fromkeys(checkpoints):
+            if name == "evaluations":
+                kept = sorted((run / EVALUATIONS_DIR).glob("*/manifest.json"))
+                if not kept:
+                    raise SystemExit(f"{run}: no {EVALUATIONS_DIR}/ (train with --keep-eval-policies)")
+                folders = [
+                    f"{EVALUATIONS_DIR}/{m.parent.name}"
+                    for m in kept
+                    if json.loads(m.read_text())["last_eval"]["success_rate"] >= min_training_success
+                ]
+            else:
+                folders = [name]
+            for folder in folders:
+                manifest = run / folder / "manifest.json"
+                if not manifest.is_file():
+                    raise SystemExit(f"{run}: no {folder}/manifest.json (not a training run folder)")
+                actor = json.loads(manifest.read_text())["files"]["actor.safetensors"]
+                if actor not in seen:
+                    seen.add(actor)
+                    candidates.append((run, folder))
+    if not candidates:
+        raise SystemExit(f"no candidates: no kept evaluation reached {min_training_success:.0%}")
+    return candidates
+
+
 def choose_candidate(
     candidates: list[tuple[Path, str]], episodes: int, also: list[str]
 ) -> tuple[Path, str, dict[str, Any] | None]:
@@ -141,8 +179,14 @@ def main(argv: list[str] | None = None) -> int:
         "--checkpoint",
         nargs="+",
         default=["best_policy"],
-        choices=("best_policy", "policy"),
-        help="each run's best evaluated policy, its latest one, or both as candidates",
+        choices=("best_policy", "policy", "evaluations"),
+        help="candidates per run: its best evaluated policy, its latest one, every kept evaluation's",
+    )
+    parser.add_argument(
+        "--min-training-success",
+        type=float,
+        default=0.9,
+        help="with --checkpoint evaluations: the kept evaluations' least training success",
     )
     parser.add_argument(
         "--validation-episodes", type=int, default=50, help="validation episodes per case and candidate"
@@ -164,10 +208,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--name {args.name!r}: must be a plain identifier")
     if args.validation_episodes < 1:
         parser.error(f"--validation-episodes {args.validation_episodes}: must be >= 1")
-    candidates = [(run, checkpoint) for run in args.runs for checkpoint in dict.fromkeys(args.checkpoint)]
-    for run, checkpoint in candidates:
-        if not (run / checkpoint / "manifest.json").is_file():
-            parser.error(f"{run}: no {checkpoint}/manifest.json (not a training run folder)")
+    if not 0.0 <= args.min_training_success <= 1.0:
+        parser.error(f"--min-training-success {args.min_training_success}: must be within [0, 1]")
+    candidates = list_candidates(args.runs, args.checkpoint, args.min_training_success)
     os.environ.setdefault("MUJOCO_GL", "egl")
     from occluded_grasp_agents.checkpoint import ACTOR_FILE, CRITIC_FILE
     from occluded_grasp_agents.io import write_folder_atomically, write_json

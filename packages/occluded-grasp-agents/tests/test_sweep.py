@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from occluded_grasp_agents.cli import sweep_main
@@ -60,7 +61,10 @@ def test_iqm_is_the_mean_of_the_middle_half_with_a_repeatable_interval() -> None
     iqm, (low, high) = iqm_with_interval([10.0, 20.0, 30.0, 40.0, 1000.0, 20.0, 30.0, 30.0])
     assert iqm == pytest.approx(27.5)  # the middle four of eight: 20, 30, 30, 30 (with 20 and 30)
     assert low <= iqm <= high
-    assert iqm_with_interval([10.0, 20.0, 30.0, 40.0, 1000.0, 20.0, 30.0, 30.0])[1] == (low, high)
+    before = np.random.get_state()[1].copy()  # noqa: NPY002 (the global generator rliable draws from)
+    for _ in range(5):  # rliable resamples from numpy's global generator: seeded per call
+        assert iqm_with_interval([10.0, 20.0, 30.0, 40.0, 1000.0, 20.0, 30.0, 30.0])[1] == (low, high)
+    np.testing.assert_array_equal(np.random.get_state()[1], before)  # noqa: NPY002 (left as it was)
 
 
 def test_a_two_seed_sweep_summarises_and_resumes_without_repeating_runs(
@@ -91,6 +95,14 @@ def test_a_two_seed_sweep_summarises_and_resumes_without_repeating_runs(
 
     # A longer budget (as after a killed sweep, a run whose checkpoint is behind): resumed, not restarted.
     assert "--resume" in train_command(out, 0, ["--total-steps", "120", *TINY])
+    assert "--keep-eval-policies" not in train_command(out, 0, ["--total-steps", "120", *TINY])
+    kept = train_command(out, 0, ["--total-steps", "120", "--keep-eval-policies", *TINY])
+    assert kept[kept.index("--resume") :][2:] == [
+        "--total-steps=120",
+        "--checkpoint-minutes=5.0",
+        "--no-progress",
+        "--keep-eval-policies",
+    ]  # a run-time option: a resume passes it on
     assert sweep_main(["--out", str(out), "--seeds", "0", "--", "--total-steps", "120", *TINY]) == 0
     state = json.loads((out / "seed-0" / "state" / "trainer.json").read_text())
     assert state["progress"]["env_steps"] == 120

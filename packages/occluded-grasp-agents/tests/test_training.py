@@ -16,7 +16,7 @@ from safetensors.torch import load_file
 from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.adr import load_adr_config
 from occluded_grasp_agents.grid import policy_trained_ranges
-from occluded_grasp_agents.trainer import is_better
+from occluded_grasp_agents.trainer import EVALUATIONS_DIR, evaluation_policy_dir, is_better
 from occluded_grasp_env.curriculum import GOAL_CELL, VectorRestartFromVisited
 
 
@@ -54,6 +54,22 @@ def test_best_policy_keeps_the_best_evaluation(run_dirs: dict[str, Path]) -> Non
     manifest = load_policy(run_dirs["full"] / "best_policy").manifest
     assert manifest["last_eval"] == best
     assert manifest["env_steps"] == best["env_steps"]
+
+
+def test_every_evaluation_policy_is_kept_on_request(run_dirs: dict[str, Path], tmp_path: Path) -> None:
+    assert not (run_dirs["full"] / EVALUATIONS_DIR).exists()  # off by default
+    run = tmp_path / "kept"
+    train(run, total_steps=240, keep_eval_policies=True)
+    history = json.loads((run / "history.json").read_text())
+    kept = sorted(p.name for p in (run / EVALUATIONS_DIR).iterdir())
+    assert kept == ["000000120", "000000240"]
+    for row in history:
+        manifest = load_policy(evaluation_policy_dir(run, row["env_steps"])).manifest
+        assert manifest["last_eval"] == row and manifest["env_steps"] == row["env_steps"]
+    last = evaluation_policy_dir(run, 240) / "actor.safetensors"
+    assert last.read_bytes() == (run / "policy" / "actor.safetensors").read_bytes()
+    # The same run without the copies learns the same weights: keeping them changes nothing.
+    assert last.read_bytes() == (run_dirs["full"] / "policy" / "actor.safetensors").read_bytes()
 
 
 def test_is_better_ranks_success_before_reward() -> None:

@@ -21,7 +21,15 @@ from occluded_grasp_agents.ray_support import check_ray_address
 MAX_ENTROPY_PER_DIM = math.log(2.0)
 #: Settings a resumed run may change: they decide how long and how visibly it runs, not what.
 #: (The device and the Ray address too: a run started on a GPU or a cluster may go on elsewhere.)
-RUNTIME_SETTINGS = ("total_steps", "progress", "checkpoint_minutes", "logger", "device", "ray_address")
+RUNTIME_SETTINGS = (
+    "total_steps",
+    "progress",
+    "checkpoint_minutes",
+    "keep_eval_policies",
+    "logger",
+    "device",
+    "ray_address",
+)
 #: What ``--algorithm`` may name.
 ALGORITHMS = ("sac", "crossq")
 #: What ``--logger`` may name (see ``loggers.py``).
@@ -189,6 +197,11 @@ class TrainConfig:
         "that occluded-grasp-eval reports",
     )
     checkpoint_minutes: float = _f(5.0, "wall-clock minutes between training-state checkpoints")
+    keep_eval_policies: bool = _f(
+        False,
+        "also keep each evaluation's policy in evaluations/<env steps>/, so that the checkpoint to "
+        "ship can be chosen later among all of them (scripts/ship_policy.py --checkpoint evaluations)",
+    )
     threads: int = _f(0, "torch CPU threads (0: torch's default)")
     device: str = _f(
         "auto",

@@ -86,6 +86,8 @@ def train_command(out: Path, seed: int, train_args: Sequence[str]) -> list[str]:
         config = requested(train_args)
         runtime = [f"--total-steps={config.total_steps}", f"--checkpoint-minutes={config.checkpoint_minutes}"]
         runtime.append("--progress" if config.progress else "--no-progress")
+        if config.keep_eval_policies:
+            runtime.append("--keep-eval-policies")
         return [*base, "--resume", str(folder), *runtime]
     return [*base, *train_args, "--seed", str(seed), "--out", str(folder)]
 
@@ -138,13 +140,20 @@ def iqm_with_interval(values: Sequence[float], seed: int = 0) -> tuple[float, tu
     def aggregate(x: np.ndarray) -> np.ndarray:
         return np.array([metrics.aggregate_iqm(x)])
 
-    # rliable (through arch) takes a legacy RandomState; a fixed one makes the interval repeatable.
+    # rliable hands arch a legacy RandomState, but its StratifiedBootstrap draws the resampled
+    # indices from numpy's global generator instead (rliable 1.2), so the global one is seeded for
+    # the call, which makes the interval repeatable, and put back as it was afterwards.
     random_state = np.random.RandomState(seed)
-    with warnings.catch_warnings():  # arch 7.2 deprecates the RandomState that rliable passes it
-        warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
-        point, interval = library.get_interval_estimates(
-            scores, aggregate, reps=BOOTSTRAP_REPS, random_state=random_state
-        )
+    global_state = np.random.get_state()  # noqa: NPY002 (rliable draws from the global generator)
+    np.random.seed(seed)  # noqa: NPY002 (rliable draws from the global generator)
+    try:
+        with warnings.catch_warnings():  # arch 7.2 deprecates the RandomState that rliable passes it
+            warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+            point, interval = library.get_interval_estimates(
+                scores, aggregate, reps=BOOTSTRAP_REPS, random_state=random_state
+            )
+    finally:
+        np.random.set_state(global_state)  # noqa: NPY002 (rliable draws from the global generator)
     low, high = interval["recipe"][:, 0]
     return float(point["recipe"][0]), (float(low), float(high))
 

@@ -60,6 +60,9 @@ POLICY_DIR = "policy"
 #: The policy of the best evaluation so far (success rate, then mean final reward), like
 #: Stable-Baselines3's ``EvalCallback`` best model: SAC's evaluations dip between good ones.
 BEST_POLICY_DIR = "best_policy"
+#: With ``keep_eval_policies``, every evaluation's policy, one folder per env step
+#: (``evaluation_policy_dir``).
+EVALUATIONS_DIR = "evaluations"
 #: One entry per start or resume of the run: what it ran on, from which env step.
 MACHINES_FILE = "machines.json"
 #: Settings a resumed run may change; a warm start may also change the env arguments, the speed
@@ -581,6 +584,8 @@ class Trainer:
             p.last_eval["live_success_rate"] = live.success_rate
             p.last_eval["live_mean_final_reward"] = live.mean_final_reward
         p.history.append(dict(p.last_eval))
+        if cfg.keep_eval_policies:
+            self._save_policy(evaluation_policy_dir(self.out, p.env_steps), p.last_eval)
         if is_better(p.last_eval, p.best_eval):
             p.best_eval = dict(p.last_eval)
             self._save_policy(self.out / BEST_POLICY_DIR, p.best_eval)
@@ -706,6 +711,12 @@ def _dead_workers(procs: list[Any]) -> list[str]:
             continue
     dead = [d for d in dead if d[2] != 0] or dead
     return [f"worker {i} (pid {pid}, exit code {code})" for i, pid, code in dead]
+
+
+def evaluation_policy_dir(out: Path, env_steps: int) -> Path:
+    """Where ``keep_eval_policies`` keeps the policy evaluated at ``env_steps`` (zero-padded, so
+    the folders sort by step)."""
+    return out / EVALUATIONS_DIR / f"{env_steps:09d}"
 
 
 def is_better(evaluation: Mapping[str, Any], best: Mapping[str, Any] | None) -> bool:
