@@ -9,9 +9,9 @@
 Candidates are each run's ``--checkpoint`` folders: ``best_policy``, the final ``policy``, and with
 ``evaluations`` every evaluation's policy a run kept (``--keep-eval-policies``) whose training
 evaluation reached ``--min-training-success``; the same weights count once. With more than one
-candidate, each is scored on validation
-episodes of its own (``occluded_grasp_agents.checkpoint_choice``: seeds 3,000,000 + i, in every
-case below) and the best by its rule is shipped; the choice never sees the evaluation episodes.
+candidate, each is scored on validation episodes of its own
+(``occluded_grasp_agents.checkpoint_choice``: seeds 3,000,000 + i, in every case below) and the
+best by its rule is shipped; the choice never sees the evaluation episodes.
 The chosen one then runs the evaluations the results page reports, each with grasp-and-lift
 after the policy phase (the trained env with fast physics, the same under
 ``physics="reference"``, and any ``--also`` envs; seeds 1,000,000 + i), and the script writes,
