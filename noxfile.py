@@ -2,6 +2,7 @@
 
 python3 -m nox -s tests      # the test suite, against the three packages built as wheels
 python3 -m nox -s demo       # the main job: both selectors with the pretrained policies, videos
+python3 -m nox -s media      # the docs' animations and pictures, rendered from the pretrained policies
 python3 -m nox -s lint typecheck docs
 python3 -m nox -s bench      # benchmarks (never in CI)
 python3 -m nox -s smoke      # the wheels on the other supported Pythons, a smoke subset
@@ -174,6 +175,30 @@ def demo(session: nox.Session) -> None:
     install_project(session)
     out = session.posargs[0] if session.posargs else str(ROOT / "out" / "demo")
     session.run("policy-selector", "demo", "--out", out, env=ENV)
+
+
+#: The docs' pictures and animations that ``media`` rewrites: demo file -> docs/images file.
+DOCS_MEDIA = {
+    "ground.gif": "ground.gif",
+    "side.gif": "side.gif",
+    "none.gif": "none.gif",
+    "montage.png": "selector-demo.png",
+}
+
+
+@nox.session(python=MAIN_PYTHON)
+def media(session: nox.Session) -> None:
+    """The docs' images from the pretrained policies: one demo episode per scenario as GIFs, the
+    size selector's montage and the tasks' start picture, into docs/images."""
+    install_project(session)
+    out = ROOT / "out" / "media"
+    images = ROOT / "docs" / "images"
+    session.run(
+        *("policy-selector", "demo", "--out", str(out), "--episodes", "1", "--size", "256"), env=ENV
+    )
+    for produced, published in DOCS_MEDIA.items():
+        shutil.copyfile(out / produced, images / published)
+    session.run("python", str(ROOT / "scripts" / "render_picture.py"), str(images / "tasks.png"), env=ENV)
 
 
 @nox.session(python=MAIN_PYTHON)
