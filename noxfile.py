@@ -193,9 +193,7 @@ def media(session: nox.Session) -> None:
     install_project(session)
     out = ROOT / "out" / "media"
     images = ROOT / "docs" / "images"
-    session.run(
-        *("policy-selector", "demo", "--out", str(out), "--episodes", "1", "--size", "256"), env=ENV
-    )
+    session.run(*("policy-selector", "demo", "--out", str(out), "--episodes", "1", "--size", "256"), env=ENV)
     for produced, published in DOCS_MEDIA.items():
         shutil.copyfile(out / produced, images / published)
     session.run("python", str(ROOT / "scripts" / "render_picture.py"), str(images / "tasks.png"), env=ENV)
