@@ -22,7 +22,7 @@ from occluded_grasp_env.registration import TASKS
 
 #: The sweep the Results page reports for Ground's default recipe (run with its settings as flags).
 RECIPE_SWEEPS = Path(__file__).resolve().parents[3] / "docs" / "results" / "recipes"
-MEASURED_GROUND_SWEEP = RECIPE_SWEEPS / "ground-v1-goal50-utd3-clamp-rot86-walk3"
+MEASURED_GROUND_SWEEP = RECIPE_SWEEPS / "ground-v1-curriculum-layernorm"
 MEASURED_SIDE_CURRICULUM_SWEEP = RECIPE_SWEEPS / "side-v1-curriculum-gamma95"
 
 
@@ -87,7 +87,10 @@ def test_grounds_default_recipe_is_the_one_its_published_sweep_ran() -> None:
         # which keep the behaviour the runs had (as on --resume).
         published = dataclasses.asdict(TrainConfig.from_json(json.loads((run / "config.json").read_text())))
         differing = {field for field in default if default[field] != published[field]}
-        assert differing <= {"recipe", "seed", "threads", "progress"}, (run.name, differing)
+        assert differing <= {"recipe", "seed", "threads", "progress", "keep_eval_policies"}, (run.name, differing)
+    assert default["critic_layer_norm"] is True
+    side = dataclasses.asdict(recipe_config("OccludedGrasp-Side-v1"))
+    assert side["critic_layer_norm"] is False  # Side's recipe was measured without it
 
 
 def test_the_side_curriculum_is_the_one_its_published_screen_ran() -> None:

@@ -61,10 +61,11 @@ RECIPES: Final[dict[str, dict[str, Any]]] = {
     # Ground's default: three updates per env step over the ``ground`` recipe, a reverse
     # curriculum (half of the training episodes restart, half of those from 8 states that hold
     # the goal grasp or lie up to 10 random actions off it), the controller keeping the feasible
-    # part of a command at the joint limits, and the rotation error weighed as the success test
-    # weighs it (10° like 3 cm). Reached ≥ 90 % within 60k steps in 3 of seeds 0-4 on -v1, every
-    # seed's final policy 55-100 %; the journal's "Goal states walked off the grasp".
-    "ground-curriculum": _GROUND_CURRICULUM,
+    # part of a command at the joint limits, the rotation error weighed as the success test
+    # weighs it (10° like 3 cm), and LayerNorm in the critics' hidden layers. Reached ≥ 90 %
+    # within 60k steps in 4 of seeds 0-4 on -v1, at 24k-52k (without LayerNorm: 3, at 36k-60k);
+    # the journal's "Goal states walked off the grasp" and "LayerNorm critics on Ground's default".
+    "ground-curriculum": {**_GROUND_CURRICULUM, "critic_layer_norm": True},
     # The shipped Side policy's recipe: three updates per env step.
     "side": {**_MEASURED, "updates_per_step": 3.0},
     # Side's default: Ground's curriculum, whose goal states on Side are the box slid 7-10 cm off
