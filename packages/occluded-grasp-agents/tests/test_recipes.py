@@ -87,7 +87,8 @@ def test_grounds_default_recipe_is_the_one_its_published_sweep_ran() -> None:
         # which keep the behaviour the runs had (as on --resume).
         published = dataclasses.asdict(TrainConfig.from_json(json.loads((run / "config.json").read_text())))
         differing = {field for field in default if default[field] != published[field]}
-        assert differing <= {"recipe", "seed", "threads", "progress", "keep_eval_policies"}, (run.name, differing)
+        run_time_only = {"recipe", "seed", "threads", "progress", "keep_eval_policies"}
+        assert differing <= run_time_only, (run.name, differing)
     assert default["critic_layer_norm"] is True
     side = dataclasses.asdict(recipe_config("OccludedGrasp-Side-v1"))
     assert side["critic_layer_norm"] is False  # Side's recipe was measured without it
