@@ -21,7 +21,7 @@ def main(out: Path) -> None:
     panels = []
     for name in ("Ground", "Side", "None"):
         env = gymnasium.make(
-            f"OccludedGrasp-{name}-v0",
+            f"OccludedGrasp-{name}-v1",
             render_mode="rgb_array",
             camera="sideview",
             width=480,
