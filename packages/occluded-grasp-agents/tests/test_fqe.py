@@ -31,7 +31,7 @@ def _q(policy, td: TensorDict) -> np.ndarray:  # type: ignore[no-untyped-def]
 
 def test_rollouts_are_consecutive_deterministic_transitions() -> None:
     policy = load_policy("side")
-    data = collect_rollouts(policy, "OccludedGrasp-Side-v0", 2, seed_base=7, env_kwargs=SHORT)
+    data = collect_rollouts(policy, "OccludedGrasp-Side-v1", 2, seed_base=7, env_kwargs=SHORT)
     assert data.batch_size == torch.Size([10])
     assert data["step"].tolist() == [0, 1, 2, 3, 4] * 2
     assert data["episode"].tolist() == [0] * 5 + [1] * 5
@@ -42,13 +42,13 @@ def test_rollouts_are_consecutive_deterministic_transitions() -> None:
         torch.testing.assert_close(data["next", key][:4], data[key][1:5])
     first = {k: data[k][0].numpy() for k in OBSERVATION_KEYS}
     np.testing.assert_allclose(data["action"][0].numpy(), policy.act(first), atol=1e-6)
-    again = collect_rollouts(policy, "OccludedGrasp-Side-v0", 2, seed_base=7, env_kwargs=SHORT)
+    again = collect_rollouts(policy, "OccludedGrasp-Side-v1", 2, seed_base=7, env_kwargs=SHORT)
     torch.testing.assert_close(again["next", "reward"], data["next", "reward"])
 
 
 def test_deterministic_actor_writes_the_policys_action() -> None:
     policy = load_policy("ground")
-    data = collect_rollouts(policy, "OccludedGrasp-Ground-v0", 1, seed_base=3, env_kwargs=SHORT)
+    data = collect_rollouts(policy, "OccludedGrasp-Ground-v1", 1, seed_base=3, env_kwargs=SHORT)
     actor = deterministic_actor(policy)
     for row in range(len(data)):  # one observation at a time, as the rollout computed it: exact
         out = actor(data[row : row + 1].select(*OBSERVATION_KEYS).clone())
@@ -72,9 +72,11 @@ def test_fit_reaches_the_td_fixed_point_of_the_fixed_actor() -> None:
 
     Each episode's last transition is pointed back at its first state, so every next state
     (and the actor's action there) is in the data and the fixed point is pinned everywhere.
+    The Ground policy's LayerNorm critics reach it to 1e-3 in this budget; the Side policy's
+    plain ones only to about ±0.4 per state (the mean within 0.06).
     """
-    policy = load_policy("side")
-    data = collect_rollouts(policy, "OccludedGrasp-Side-v0", 2, seed_base=11, env_kwargs=SHORT)
+    policy = load_policy("ground")
+    data = collect_rollouts(policy, "OccludedGrasp-Side-v1", 2, seed_base=11, env_kwargs=SHORT)
     data["next", "reward"] = -torch.ones_like(data["next", "reward"])
     for last, first in ((4, 0), (9, 5)):
         for key in OBSERVATION_KEYS:
@@ -86,15 +88,15 @@ def test_fit_reaches_the_td_fixed_point_of_the_fixed_actor() -> None:
     policy.load_critics(result.critic_state, Path("fit"))
     after = _q(policy, data)
     assert np.abs(before + 2.0).min() > 10.0  # the trained critic was nowhere near
-    np.testing.assert_allclose(after, -2.0, atol=0.35)
-    assert abs(after.mean() + 2.0) < 0.1
+    np.testing.assert_allclose(after, -2.0, atol=0.01)
+    assert abs(after.mean() + 2.0) < 0.01
 
 
 def test_fit_uses_the_policys_training_gamma_by_default() -> None:
     policy = load_policy("side")
-    data = collect_rollouts(policy, "OccludedGrasp-Side-v0", 1, seed_base=0, env_kwargs=SHORT)
+    data = collect_rollouts(policy, "OccludedGrasp-Side-v1", 1, seed_base=0, env_kwargs=SHORT)
     result = fit_critics(policy, data, FQEConfig(updates=2, batch_size=4))
-    assert result.gamma == policy.manifest["train_config"]["gamma"] == 0.99
+    assert result.gamma == policy.manifest["train_config"]["gamma"] == 0.95  # side-curriculum's
     assert set(result.critic_state) == {f"q{i}.{k}" for i in (0, 1) for k in policy.critics[0].state_dict()}
 
 
@@ -115,7 +117,7 @@ def test_bad_fqe_settings_are_refused(kwargs: dict[str, float], message: str) ->
 
 def test_rollouts_need_an_episode() -> None:
     with pytest.raises(ValueError, match="episodes=0 must be >= 1"):
-        collect_rollouts(load_policy("side"), "OccludedGrasp-Side-v0", 0, seed_base=0)
+        collect_rollouts(load_policy("side"), "OccludedGrasp-Side-v1", 0, seed_base=0)
 
 
 def test_critics_of_another_shape_are_refused_by_name() -> None:

@@ -16,6 +16,7 @@ from occluded_grasp_agents.envelope import SIZE_AXES, GraspEnvelope
 from occluded_grasp_agents.evaluate import run_episodes
 from occluded_grasp_agents.grid import trained_ranges
 from occluded_grasp_agents.machine import cpu_model
+from occluded_grasp_agents.recipes import recipe_config
 
 SHIPPED = ("ground", "side")
 DOCS_RESULTS = Path(__file__).resolve().parents[3] / "docs" / "results"
@@ -32,8 +33,10 @@ def test_the_ground_and_side_policies_are_shipped() -> None:
 def test_both_policies_run_in_one_env_layout() -> None:
     """The selector runs either policy in the same env: same controller, observation and physics."""
     ground, side = load_policy("ground"), load_policy("side")
-    assert ground.env_kwargs == side.env_kwargs == {}
-    assert ground.env_id == "OccludedGrasp-Ground-v0" and side.env_id == "OccludedGrasp-Side-v0"
+    assert ground.env_id == "OccludedGrasp-Ground-v1" and side.env_id == "OccludedGrasp-Side-v1"
+    # Both recipes train in the same env settings (the clamp, the rotation weight).
+    assert ground.env_kwargs == side.env_kwargs == recipe_config(ground.env_id).env_kwargs
+    assert recipe_config(side.env_id).env_kwargs == ground.env_kwargs
 
 
 @pytest.mark.parametrize("name", SHIPPED)

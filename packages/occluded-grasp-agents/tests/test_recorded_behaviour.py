@@ -60,9 +60,9 @@ TINY_RUN: dict[str, Any] = {
     "threads": 1,
 }
 POLICY_EPISODES = (
-    ("ground", "OccludedGrasp-Ground-v0", 3),
-    ("side", "OccludedGrasp-Side-v0", 2),
-    ("side", "OccludedGrasp-None-v0", 1),
+    ("ground", "OccludedGrasp-Ground-v1", 3),
+    ("side", "OccludedGrasp-Side-v1", 2),
+    ("side", "OccludedGrasp-None-v1", 1),
 )
 
 

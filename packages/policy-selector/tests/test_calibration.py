@@ -27,12 +27,14 @@ from policy_selector.cli import main
 from policy_selector.scenarios import expected_policy, scenario_env_id
 
 TINY = FQEConfig(updates=3, batch_size=8)
+#: The pretrained pair was trained at two discounts (Ground 0.99, Side 0.95): a fit needs one.
+TINY_AT_ONE_GAMMA = FQEConfig(updates=3, batch_size=8, gamma=0.95)
 
 
 @pytest.fixture(scope="module")
 def calibration(tmp_path_factory: pytest.TempPathFactory) -> Path:
     policies = {"ground": load_policy("ground"), "side": load_policy("side")}
-    records = calibrate(policies, scenarios=("side",), episodes=1, config=TINY)
+    records = calibrate(policies, scenarios=("side",), episodes=1, config=TINY_AT_ONE_GAMMA)
     folder = tmp_path_factory.mktemp("calibration")
     save_calibration(folder, records)
     return folder
@@ -54,7 +56,7 @@ def test_calibration_records_what_it_fitted_and_for_which_actor(calibration: Pat
         meta = json.loads((calibration / name / CALIBRATION_FILE).read_text())
         assert meta["actor_sha256"] == load_policy(name).manifest["files"]["actor.safetensors"]
         assert meta["scenarios"] == ["side"] and meta["episodes_per_scenario"] == 1
-        assert meta["fqe"]["updates"] == 3 and meta["fqe"]["gamma"] == 0.99
+        assert meta["fqe"]["updates"] == 3 and meta["fqe"]["gamma"] == 0.95
         (values,) = meta["first_step_values"]
         assert values["scenario"] == "side" and values["return_40_steps"] < 0
         assert "critic_state" not in meta and (calibration / name / CRITIC_FILE).is_file()
@@ -94,7 +96,7 @@ def test_a_missing_calibration_names_what_is_there(calibration: Path) -> None:
 
 def test_policies_trained_at_other_discounts_are_fitted_at_one_given() -> None:
     ground, side = load_policy("ground"), load_policy("side")
-    side.manifest["train_config"]["gamma"] = 0.95
+    assert (ground.manifest["train_config"]["gamma"], side.manifest["train_config"]["gamma"]) == (0.99, 0.95)
     policies = {"ground": ground, "side": side}
     message = r"trained at different discounts \{'ground': 0.99, 'side': 0.95\}.*calibrate --gamma G"
     with pytest.raises(ValueError, match=message):
@@ -108,23 +110,20 @@ def test_a_calibration_fitted_at_two_discounts_is_refused(calibration: Path, tmp
     shutil.copytree(calibration, mixed)
     meta_path = mixed / "side" / CALIBRATION_FILE
     meta = json.loads(meta_path.read_text())
-    meta["fqe"]["gamma"] = 0.95
+    meta["fqe"]["gamma"] = 0.99
     meta_path.write_text(json.dumps(meta))
     policies = {"ground": load_policy("ground"), "side": load_policy("side")}
-    with pytest.raises(ValueError, match=r"different discounts \{'ground': 0.99, 'side': 0.95\}"):
+    with pytest.raises(ValueError, match=r"different discounts \{'ground': 0.95, 'side': 0.99\}"):
         apply_calibration(policies, mixed)
 
 
-def test_the_qvalue_rule_refuses_trained_critics_of_different_discounts(tmp_path: Path) -> None:
-    side = tmp_path / "side-gamma095"
-    shutil.copytree(load_policy("side").folder, side)
-    manifest = json.loads((side / "manifest.json").read_text())
-    manifest["train_config"]["gamma"] = 0.95
-    (side / "manifest.json").write_text(json.dumps(manifest))
-    sources = {"ground": "ground", "side": side}
+def test_the_qvalue_rule_refuses_trained_critics_of_different_discounts() -> None:
+    sources = {"ground": "ground", "side": "side"}  # trained at 0.99 and 0.95
     with pytest.raises(ValueError, match=r"selector='qvalue' over trained critics of different discounts"):
         from_checkpoints("qvalue", sources)
     assert from_checkpoints("size", sources).policies.keys() == {"ground", "side"}
+    calibrated = from_checkpoints("qvalue", sources, calibration=shipped_calibration())
+    assert calibrated.policies.keys() == {"ground", "side"}
 
 
 def test_calibrate_command_refuses_a_discount_out_of_range(
@@ -162,13 +161,15 @@ def test_highest_calibrated_q_picks_the_right_policy(scenario: str) -> None:
         assert policy.chosen == expected_policy(scenario), policy.reason
 
 
-def test_uncalibrated_pretrained_critics_are_still_available() -> None:
-    """The trained critics, which rate the other task's states too well (the documented failure)."""
-    policy = from_pretrained("qvalue", calibrated=False)
+def test_uncalibrated_pretrained_critics_are_refused_and_would_rank_wrongly() -> None:
+    """The trained critics are at two discounts, so the rule refuses them; they would also rate
+    the other task's states too well (the documented failure: Side's above Ground's on Ground)."""
+    with pytest.raises(ValueError, match="over trained critics of different discounts"):
+        from_pretrained("qvalue", calibrated=False)
     obs = _first_observation("ground", EVAL_SEED_BASE)
-    policy.reset({})
-    policy.act(obs)
-    assert policy.chosen == "side", policy.reason
+    trained = {name: load_policy(name) for name in ("ground", "side")}
+    values = {name: policy.q_value(obs, policy.act(obs)) for name, policy in trained.items()}
+    assert values["side"] > values["ground"], values
 
 
 def test_evaluate_refuses_a_calibration_that_is_not_a_folder(capsys: pytest.CaptureFixture[str]) -> None:
@@ -180,6 +181,7 @@ def test_evaluate_refuses_a_calibration_that_is_not_a_folder(capsys: pytest.Capt
 def test_calibrate_command_writes_a_loadable_calibration(tmp_path: Path) -> None:
     out = tmp_path / "cal"
     argv = ["calibrate", "--out", str(out), "--scenario", "none", "--episodes", "1", "--updates", "2"]
+    argv += ["--gamma", "0.95"]  # the pretrained pair's discounts differ
     assert main(argv) == 0
     meta = json.loads((out / "side" / CALIBRATION_FILE).read_text())
     assert meta["sources"] == {"ground": "ground", "side": "side"} and meta["scenarios"] == ["none"]

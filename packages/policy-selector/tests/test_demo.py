@@ -10,6 +10,7 @@ from pathlib import Path
 
 import imageio.v3 as iio
 import pytest
+from PIL import Image, ImageSequence
 
 from policy_selector.cli import main
 
@@ -23,9 +24,13 @@ def test_demo_runs_both_selectors_with_the_shipped_calibration(
     for name in ("ground.mp4", "side.mp4", "none.mp4", "montage.png", "results.json"):
         assert (out / name).stat().st_size > 0, name
     for scenario in ("ground", "side", "none"):  # the animation: the whole episode, as the video
-        gif = iio.imread(out / f"{scenario}.gif", index=None)
-        assert gif.shape[0] == iio.imread(out / f"{scenario}.mp4", index=None).shape[0] > 40
-        assert gif.shape[1:3] == (64, 64)
+        video_frames = iio.imread(out / f"{scenario}.mp4", index=None).shape[0]
+        with Image.open(out / f"{scenario}.gif") as gif:
+            # the encoder merges identical consecutive frames, adding their durations
+            durations = [frame.info["duration"] for frame in ImageSequence.Iterator(gif)]
+            assert gif.size == (64, 64)
+        assert video_frames > 40 and len(durations) <= video_frames
+        assert sum(durations) == pytest.approx(video_frames * 1000 / 4)  # write_video's 4 fps
     payload = json.loads((out / "results.json").read_text())
     assert payload["calibration"] == "shipped"
     for selector in ("size", "qvalue"):
