@@ -73,7 +73,7 @@ def test_fit_reaches_the_td_fixed_point_of_the_fixed_actor() -> None:
     Each episode's last transition is pointed back at its first state, so every next state
     (and the actor's action there) is in the data and the fixed point is pinned everywhere.
     The Ground policy's LayerNorm critics reach it to 1e-3 in this budget; the Side policy's
-    plain ones only to about ±0.4 per state (the mean within 0.06).
+    plain ones only to about ±0.4 per state (the mean within 0.01).
     """
     policy = load_policy("ground")
     data = collect_rollouts(policy, "OccludedGrasp-Side-v1", 2, seed_base=11, env_kwargs=SHORT)
