@@ -6,6 +6,10 @@ loop's own overhead. The bare loops measure the first two alone: plain ``env.ste
 Gymnasium env and ``Trainer.update(buffer.sample())`` on the filled buffer.
 
     python benchmarks/bench_agents.py [--steps 2000] [--hidden 256 256] [--batch 256] [--utd 1]
+    python benchmarks/bench_agents.py --recipe ground-curriculum --env-id OccludedGrasp-Ground-v1
+
+With ``--recipe`` the loop runs that recipe's settings (curriculum, critics, updates per step),
+the shape options overriding it only where given.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium
 import numpy as np
@@ -24,6 +29,7 @@ import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents.config import TrainConfig
 from occluded_grasp_agents.io import write_json
 from occluded_grasp_agents.machine import describe_machine
+from occluded_grasp_agents.recipes import recipe_config
 from occluded_grasp_agents.trainer import Trainer
 
 
@@ -32,9 +38,10 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--steps", type=int, default=2000, help="env steps measured after the warm-up")
-    parser.add_argument("--hidden", type=int, nargs="+", default=[256, 256])
-    parser.add_argument("--batch", type=int, default=256)
-    parser.add_argument("--utd", type=float, default=1.0)
+    parser.add_argument("--recipe", help="time this named recipe instead of the base settings")
+    parser.add_argument("--hidden", type=int, nargs="+", help="hidden sizes (base: 256 256)")
+    parser.add_argument("--batch", type=int, help="batch size (base: 256)")
+    parser.add_argument("--utd", type=float, help="updates per env step (base: 1)")
     parser.add_argument("--env-id", default="OccludedGrasp-Ground-v0")
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     parser.add_argument("--json", type=Path, help="also write the results here")
@@ -42,20 +49,23 @@ def main() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
     warmup = 400
     with tempfile.TemporaryDirectory() as tmp:
-        config = TrainConfig(
-            env_id=args.env_id,
-            total_steps=warmup + args.steps,
-            warmup_steps=warmup,
-            hidden_sizes=args.hidden,
-            batch_size=args.batch,
-            updates_per_step=args.utd,
-            buffer_size=warmup + args.steps,
-            eval_interval=0,
-            eval_episodes=1,
-            checkpoint_minutes=1e6,
-            progress=False,
-            threads=args.threads,
-        )
+        given = {"hidden_sizes": args.hidden, "batch_size": args.batch, "updates_per_step": args.utd}
+        shape = {name: value for name, value in given.items() if value is not None}
+        loop: dict[str, Any] = {
+            "total_steps": warmup + args.steps,
+            "warmup_steps": warmup,
+            "buffer_size": warmup + args.steps,
+            "eval_interval": 0,
+            "eval_episodes": 1,
+            "checkpoint_minutes": 1e6,
+            "progress": False,
+            "threads": args.threads,
+        }
+        if args.recipe:
+            config = recipe_config(args.env_id, args.recipe, **shape, **loop)
+        else:
+            base = {"hidden_sizes": [256, 256], "batch_size": 256, "updates_per_step": 1.0}
+            config = TrainConfig(env_id=args.env_id, **{**base, **shape}, **loop)
         trainer = Trainer(config, Path(tmp) / "run")
         start = time.perf_counter()
         progress = trainer.run()
@@ -79,7 +89,7 @@ def main() -> None:
         update_s = time.perf_counter() - start
 
     # Bare env loop: the same number of plain env steps, fixed action, resets every 40 steps.
-    env = gymnasium.make(args.env_id)
+    env = gymnasium.make(args.env_id, **config.env_kwargs)
     env.reset(seed=0)
     action = np.zeros_like(env.action_space.sample())
     start = time.perf_counter()
@@ -92,9 +102,10 @@ def main() -> None:
     overhead = loop_s - update_s - env_s
     result = {
         "torch_threads": torch.get_num_threads(),
-        "hidden": args.hidden,
-        "batch": args.batch,
-        "utd": args.utd,
+        "recipe": args.recipe,
+        "hidden": list(config.hidden_sizes),
+        "batch": config.batch_size,
+        "utd": config.updates_per_step,
         "env_steps": progress.env_steps,
         "updates": updates,
         "loop_seconds": loop_s,
@@ -109,8 +120,9 @@ def main() -> None:
         "in_loop_update_seconds": in_loop["update_seconds"],
     }
     print(
-        f"{progress.env_steps} env steps, {updates} updates (nets {args.hidden}, batch {args.batch}, "
-        f"UTD {args.utd}, {result['torch_threads']} torch threads)"
+        f"{progress.env_steps} env steps, {updates} updates (recipe {args.recipe or 'base'}, "
+        f"nets {result['hidden']}, batch {result['batch']}, UTD {result['utd']}, "
+        f"{result['torch_threads']} torch threads)"
     )
     print(
         f"training loop : {loop_s:7.1f} s  {result['loop_env_steps_per_s']:7.1f} env steps/s  "
