@@ -220,6 +220,12 @@ def bench(session: nox.Session) -> None:
         session.run(
             "python", str(bench / "bench_agents.py"), "--threads", threads, "--json", json_out, env=ENV
         )
+    # Ground's default recipe (three updates per env step, the curriculum): its best thread count.
+    for threads in ("1", "2"):
+        json_out = str(out / f"bench-agents-ground-curriculum-{threads}-threads.json")
+        recipe = ("--recipe", "ground-curriculum", "--env-id", "OccludedGrasp-Ground-v1", "--steps", "1200")
+        args = (*recipe, "--threads", threads, "--json", json_out)
+        session.run("python", str(bench / "bench_agents.py"), *args, env=ENV)
 
 
 @nox.session(python=MAIN_PYTHON)
