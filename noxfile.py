@@ -215,17 +215,21 @@ def bench(session: nox.Session) -> None:
     session.run("python", str(bench / "bench_scaleout.py"), "--json", json_out, env=ENV)
     json_out = str(out / "bench-crossq-update.json")
     session.run("python", str(bench / "bench_crossq_update.py"), "--json", json_out, env=ENV)
-    for threads in ("1", "2"):
-        json_out = str(out / f"bench-agents-{threads}-threads.json")
-        session.run(
-            "python", str(bench / "bench_agents.py"), "--threads", threads, "--json", json_out, env=ENV
-        )
-    # Ground's default recipe (three updates per env step, the curriculum): its best thread count.
-    for threads in ("1", "2"):
-        json_out = str(out / f"bench-agents-ground-curriculum-{threads}-threads.json")
-        recipe = ("--recipe", "ground-curriculum", "--env-id", "OccludedGrasp-Ground-v1", "--steps", "1200")
-        args = (*recipe, "--threads", threads, "--json", json_out)
-        session.run("python", str(bench / "bench_agents.py"), *args, env=ENV)
+    # The base settings, then Ground's default recipe (three updates per env step, the
+    # curriculum), each at one and two threads.
+    ground = (
+        "--recipe",
+        "ground-curriculum",
+        "--env-id",
+        "OccludedGrasp-Ground-v1",
+        "--steps",
+        "1200",
+    )
+    for prefix, options in (("", ()), ("ground-curriculum-", ground)):
+        for threads in ("1", "2"):
+            json_out = str(out / f"bench-agents-{prefix}{threads}-threads.json")
+            args = (*options, "--threads", threads, "--json", json_out)
+            session.run("python", str(bench / "bench_agents.py"), *args, env=ENV)
 
 
 @nox.session(python=MAIN_PYTHON)

@@ -26,7 +26,6 @@ import numpy as np
 import torch
 
 import occluded_grasp_env  # noqa: F401  (registers the ids)
-from occluded_grasp_agents.config import TrainConfig
 from occluded_grasp_agents.io import write_json
 from occluded_grasp_agents.machine import describe_machine
 from occluded_grasp_agents.recipes import recipe_config
@@ -61,11 +60,8 @@ def main() -> None:
             "progress": False,
             "threads": args.threads,
         }
-        if args.recipe:
-            config = recipe_config(args.env_id, args.recipe, **shape, **loop)
-        else:
-            base = {"hidden_sizes": [256, 256], "batch_size": 256, "updates_per_step": 1.0}
-            config = TrainConfig(env_id=args.env_id, **{**base, **shape}, **loop)
+        # The "base" recipe is TrainConfig's defaults (256 x 256, batch 256, one update per step).
+        config = recipe_config(args.env_id, args.recipe or "base", **shape, **loop)
         trainer = Trainer(config, Path(tmp) / "run")
         start = time.perf_counter()
         progress = trainer.run()
