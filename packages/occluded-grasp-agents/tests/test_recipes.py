@@ -23,7 +23,7 @@ from occluded_grasp_env.registration import TASKS
 #: The sweep the Results page reports for Ground's default recipe (run with its settings as flags).
 RECIPE_SWEEPS = Path(__file__).resolve().parents[3] / "docs" / "results" / "recipes"
 MEASURED_GROUND_SWEEP = RECIPE_SWEEPS / "ground-v1-curriculum-layernorm"
-MEASURED_SIDE_CURRICULUM_SWEEP = RECIPE_SWEEPS / "side-v1-curriculum-gamma95"
+MEASURED_SIDE_CURRICULUM_SWEEP = RECIPE_SWEEPS / "side-v1-curriculum-layernorm"
 
 
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
@@ -90,23 +90,24 @@ def test_grounds_default_recipe_is_the_one_its_published_sweep_ran() -> None:
         run_time_only = {"recipe", "seed", "threads", "progress", "keep_eval_policies"}
         assert differing <= run_time_only, (run.name, differing)
     assert default["critic_layer_norm"] is True
-    side = dataclasses.asdict(recipe_config("OccludedGrasp-Side-v1"))
-    assert side["critic_layer_norm"] is False  # Side's recipe was measured without it
 
 
 def test_the_side_curriculum_is_the_one_its_published_screen_ran() -> None:
     """``--recipe side-curriculum`` names the settings its published screen ran (with
-    ``--gamma 0.95`` over the recipe before the discount joined it), so the levers table's Side
-    row is what the name gives."""
+    ``--critic-layer-norm`` over the recipe before LayerNorm joined it), so the Results page's
+    Side table is what the default command gives."""
     named = dataclasses.asdict(recipe_config("OccludedGrasp-Side-v1", "side-curriculum"))
     runs = sorted(MEASURED_SIDE_CURRICULUM_SWEEP.glob("seed-*"))
     assert runs
     for run in runs:
         published = dataclasses.asdict(TrainConfig.from_json(json.loads((run / "config.json").read_text())))
         differing = {field for field in named if named[field] != published[field]}
-        assert differing <= {"recipe", "seed", "threads", "progress"}, (run.name, differing)
+        run_time_only = {"recipe", "seed", "threads", "progress", "keep_eval_policies"}
+        assert differing <= run_time_only, (run.name, differing)
     assert named["restart_shift_bins"] == 5 and RECIPES["ground-curriculum"].get("restart_shift_bins") is None
     assert named["gamma"] == 0.95 and recipe_config("OccludedGrasp-Ground-v1").gamma == 0.99
+    assert named["critic_layer_norm"] is True
+    assert recipe_config("OccludedGrasp-None-v1").critic_layer_norm is False  # None keeps `side`
 
 
 def test_the_shipped_ground_policys_recipe_stays_as_it_was() -> None:

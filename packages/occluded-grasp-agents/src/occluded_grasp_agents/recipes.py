@@ -55,8 +55,8 @@ RECIPES: Final[dict[str, dict[str, Any]]] = {
     # TrainConfig's own defaults: one update per env step. Learns neither Ground nor Side in 60k
     # env steps; kept as the plain SAC + HER baseline.
     "base": {},
-    # The shipped Ground policy's recipe (on -v0): five updates per env step, target entropy −3,
-    # the direct loss. Learnt Ground within 60k steps in 3 of 7 runs on -v0, 0 of 2 on -v1.
+    # The -v0 Ground policy's recipe (shipped before the -v1 pair): five updates per env step,
+    # target entropy −3, the direct loss. Learnt Ground within 60k steps in 3 of 7 runs on -v0, 0 of 2 on -v1.
     "ground": _GROUND,
     # Ground's default: three updates per env step over the ``ground`` recipe, a reverse
     # curriculum (half of the training episodes restart, half of those from 8 states that hold
@@ -66,16 +66,24 @@ RECIPES: Final[dict[str, dict[str, Any]]] = {
     # within 60k steps in 4 of seeds 0-4 on -v1, at 24k-52k (without LayerNorm: 3, at 36k-60k);
     # the journal's "Goal states walked off the grasp" and "LayerNorm critics on Ground's default".
     "ground-curriculum": {**_GROUND_CURRICULUM, "critic_layer_norm": True},
-    # The shipped Side policy's recipe: three updates per env step.
+    # The -v0 Side policy's recipe: three updates per env step.
     "side": {**_MEASURED, "updates_per_step": 3.0},
     # Side's default: Ground's curriculum, whose goal states on Side are the box slid 7-10 cm off
     # the wall with the arm at the grasp, and the visited states archived by how far the box was
     # pushed (5 cells of shift) as well as its tilt, since a Side box slides instead of tipping;
     # and a discount of 0.95 (values of ~20 steps, not ~100), under which the final policies
     # centre the fingers round the box instead of stopping with one on its edge at the 3 cm
-    # threshold. The journal's "A reverse curriculum for Side" and "A shorter horizon". (Ground
-    # keeps 0.99: at 0.95 it never once succeeded from the task's start by 37k steps.)
-    "side-curriculum": {**_GROUND_CURRICULUM, "restart_shift_bins": 5, "gamma": 0.95},
+    # threshold; and LayerNorm in the critics, as Ground's. Over seeds 0-4 on -v1: all reached
+    # >= 90 % by 20k steps and 56 of the 59 later evaluations stayed >= 80 % (without LayerNorm
+    # 47 of 55). The journal's "A reverse curriculum for Side", "A shorter horizon" and
+    # "LayerNorm critics on Side's default". (Ground keeps 0.99: at 0.95 it never once succeeded
+    # from the task's start by 37k steps.)
+    "side-curriculum": {
+        **_GROUND_CURRICULUM,
+        "restart_shift_bins": 5,
+        "gamma": 0.95,
+        "critic_layer_norm": True,
+    },
     # CrossQ (Bhatt et al. 2024) as its authors run it, at this project's network size: one
     # update per env step, batch-renormalised critics without targets, the actor and temperature
     # every third update, Adam's beta1 0.5, learning rates 1e-3; the Ground recipe's entropy
