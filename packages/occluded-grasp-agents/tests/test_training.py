@@ -413,6 +413,66 @@ def test_the_averaged_actor_is_what_checkpoints_hold_and_it_resumes_exactly(tmp_
     assert len(logged.read_text().splitlines()) == len(full.progress.history)
 
 
+def test_a_network_reset_restores_fresh_weights_and_keeps_the_rest(tmp_path: Path) -> None:
+    from occluded_grasp_agents.models import make_actor, make_critic
+    from occluded_grasp_agents.trainer import make_loss
+
+    trainer = train(tmp_path / "run", total_steps=200, actor_ema=0.9)  # 80 steps of updates
+    loss = trainer.loss
+    log_alpha = loss.log_alpha.detach().clone()
+    buffered = len(trainer.buffer)
+    learnt = {k: v.clone() for k, v in loss.state_dict().items()}
+    live_params = list(trainer.actor.parameters())
+    rng = torch.get_rng_state()
+
+    trainer._reset_networks(1)
+
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(trainer.config.seed * 1_000_003 + 1)
+        fresh = make_loss(trainer.config, trainer.spec, make_actor(trainer.spec), make_critic(trainer.spec))
+    now, expected = loss.state_dict(), fresh.state_dict()
+    networks = [k for k in now if k.split(".")[0].endswith("network_params")]
+    assert {k.split(".")[0] for k in networks} == {
+        "actor_network_params",
+        "qvalue_network_params",
+        "target_qvalue_network_params",
+    }
+    assert all(torch.equal(now[k], expected[k]) for k in networks)
+    assert all(not torch.equal(now[k], learnt[k]) for k in networks if k.endswith("weight"))
+    assert torch.equal(loss.log_alpha, log_alpha)  # the temperature stays
+    assert len(trainer.buffer) == buffered  # so does the data
+    assert torch.equal(torch.get_rng_state(), rng)  # the run's own random stream is untouched
+    assert list(trainer.actor.parameters()) == live_params  # the same tensors, refilled
+    moments = trainer.optimizer.state
+    assert set(moments) == {loss.log_alpha}  # only the temperature keeps its Adam moments
+    averaged = trainer.averaged_actor
+    assert int(averaged.n_averaged) == 0
+    assert all(torch.equal(a, b) for a, b in zip(averaged.module.parameters(), live_params, strict=True))
+    assert trainer.progress.resets == 1
+
+
+def test_resets_come_after_each_multiple_and_resume_exactly(tmp_path: Path) -> None:
+    settings = {"reset_interval": 160, "total_steps": 320, "eval_interval": 160}
+    full = train(tmp_path / "full", **settings)
+    assert full.progress.resets == 1  # at 160 (the run ends at 320: no reset there)
+    # the evaluation at 160 scored the networks before the reset
+    assert [row["env_steps"] for row in full.progress.history] == [160, 320]
+    train(tmp_path / "split", **{**settings, "total_steps": 200})  # past the reset, then resumed
+    resumed = train(tmp_path / "split", resume=True, **settings)
+    assert resumed.progress.resets == 1
+    a, b = full.loss.state_dict(), resumed.loss.state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a), "a resumed run differs from an uninterrupted one"
+    plain = train(tmp_path / "plain", **{**settings, "reset_interval": 0})
+    assert plain.progress.resets == 0
+    c = plain.loss.state_dict()
+    assert any(not torch.equal(a[k], c[k]) for k in a if k.startswith("actor_network_params"))
+
+
+def test_a_negative_reset_interval_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"reset_interval=-1 must be >= 0 \(0: never\)"):
+        tiny_config(reset_interval=-1).validate()
+
+
 def test_bad_averaging_decay_is_refused() -> None:
     with pytest.raises(ValueError, match=r"actor_ema=1.0 must be in \[0, 1\)"):
         tiny_config(actor_ema=1.0).validate()

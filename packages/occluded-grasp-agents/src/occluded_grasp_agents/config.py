@@ -115,6 +115,14 @@ class TrainConfig:
         "that evaluations, checkpoints and so the shipped policy use (each evaluation also scores the "
         "live actor: eval/live_success_rate); 0: the live actor",
     )
+    reset_interval: int = _f(
+        0,
+        "env steps between resets of the actor and critics (and their targets and Adam moments) "
+        "to fresh initial weights, keeping the replay buffer and the temperature: against the "
+        "primacy bias of many updates per step (Nikishin et al. 2022); a reset comes at the start "
+        "of the first batch at or after each multiple, so that multiple's evaluation still scores "
+        "the old networks; 0: never",
+    )
     clamp_target_q: bool = _f(True, "clamp the target min-Q at <= 0 (valid because rewards are <= 0)")
     her_ratio: float = _f(0.6, "fraction of each batch relabelled with a future achieved goal")
     warmup_steps: int = _f(1000, "env steps collected before the first update")
@@ -265,6 +273,7 @@ class TrainConfig:
                 f"loss_function={self.loss_function!r}; allowed: ['l2', 'l1', 'smooth_l1']",
             ),
             (0.0 <= self.actor_ema < 1.0, f"actor_ema={self.actor_ema} must be in [0, 1)"),
+            (self.reset_interval >= 0, f"reset_interval={self.reset_interval} must be >= 0 (0: never)"),
             (0.0 <= self.her_ratio <= 1.0, f"her_ratio={self.her_ratio} must be in [0, 1]"),
             (self.warmup_steps >= 0, f"warmup_steps={self.warmup_steps} must be >= 0"),
             (

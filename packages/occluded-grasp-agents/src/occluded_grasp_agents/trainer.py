@@ -148,26 +148,7 @@ class Trainer:
         # The modules go to the device before the loss takes their parameters (it keeps those,
         # and the actor the collector reads is this one on CPU).
         self.actor = make_actor(self.spec).to(self.device)
-        critic = make_critic(self.spec).to(self.device)
-        target_entropy = config.target_entropy_per_dim * self.spec.action_dim
-        self.loss: ClampedTargetSACLoss | CrossQLoss
-        common: dict[str, Any] = {
-            "actor_network": self.actor,
-            "qvalue_network": critic,
-            "num_qvalue_nets": 2,
-            "loss_function": config.loss_function,
-            "alpha_init": 1.0,
-            "target_entropy": target_entropy,
-            "deactivate_vmap": not config.vmap_critics,
-        }
-        if config.algorithm == "crossq":
-            self.loss = CrossQLoss(**common)
-        else:
-            # −|A| by default, as in the original (TorchRL's "auto" gives the same −6.0)
-            self.loss = ClampedTargetSACLoss(
-                **common, delay_qvalue=True, clamp_target_q=config.clamp_target_q
-            )
-        self.loss.make_value_estimator(ValueEstimators.TD0, gamma=config.gamma)
+        self.loss = make_loss(config, self.spec, self.actor, make_critic(self.spec).to(self.device))
         self.loss_forward: Callable[[TensorDictBase], Mapping[str, torch.Tensor]] = (
             DirectSACLoss(self.loss)
             if config.direct_loss and isinstance(self.loss, ClampedTargetSACLoss)
@@ -390,6 +371,8 @@ class Trainer:
 
     def _collect_and_learn(self, iterator: Any) -> dict[str, float]:
         p, cfg = self.progress, self.config
+        if cfg.reset_interval and p.env_steps // cfg.reset_interval > p.resets:
+            self._reset_networks(p.env_steps // cfg.reset_interval)
         trial = self.rounds.current() if self.rounds is not None else None
         set_ranges(self.env, self.adr.ranges(trial) if self.adr is not None else {})
         deterministic = trial is not None and cfg.adr_trials == "deterministic"
@@ -470,6 +453,36 @@ class Trainer:
             if values:
                 out[key] = float(np.mean(values))
         return out
+
+    def _reset_networks(self, resets: int) -> None:
+        """Actor, critics and target critics back to fresh initial weights, their Adam moments
+        dropped; the buffer, the temperature and the counters stay (``reset_interval``).
+
+        The fresh weights come from their own seed (the run's seed and the reset's number), drawn
+        outside the run's random stream, so a resumed run repeats the reset exactly. They are
+        copied into the live parameters in place: the optimizer, the target update and the
+        collector keep the tensors they hold.
+        """
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(self.config.seed * 1_000_003 + resets)
+            fresh = make_loss(
+                self.config,
+                self.spec,
+                make_actor(self.spec).to(self.device),
+                make_critic(self.spec).to(self.device),
+            )
+        networks = ("actor_network_params.", "qvalue_network_params.", "target_qvalue_network_params.")
+        weights = {k: v for k, v in fresh.state_dict().items() if k.startswith(networks)}
+        self.loss.load_state_dict(weights, strict=False)
+        alpha = self.loss.log_alpha
+        for group in self.optimizer.param_groups:
+            for param in group["params"]:
+                if param is not alpha:
+                    self.optimizer.state.pop(param, None)
+        if self.averaged_actor is not None:  # the average starts again from the fresh actor
+            self.averaged_actor.module.load_state_dict(self.actor.state_dict())
+            self.averaged_actor.n_averaged.zero_()
+        self.progress.resets = resets
 
     def _refresh_collection_actor(self) -> None:
         """Copy the learner's actor weights into the CPU actor that collects (if it is another)."""
@@ -686,6 +699,31 @@ class Trainer:
         self.state.load(source / STATE_DIR, WARM_START_SETTINGS, flag="--warm-start")
         self.progress.best_eval = None
         copy_logs(source, self.out)
+
+
+def make_loss(
+    config: TrainConfig, spec: NetworkSpec, actor: ProbabilisticActor, critic: torch.nn.Module
+) -> ClampedTargetSACLoss | CrossQLoss:
+    """SAC's loss (twin critics and their targets made from ``critic``) or CrossQ's, with its TD(0)
+    value estimator; the actor's parameters stay the module's own, so the collector's actor is
+    the one that learns."""
+    common: dict[str, Any] = {
+        "actor_network": actor,
+        "qvalue_network": critic,
+        "num_qvalue_nets": 2,
+        "loss_function": config.loss_function,
+        "alpha_init": 1.0,
+        # −|A| by default, as in the original (TorchRL's "auto" gives the same −6.0)
+        "target_entropy": config.target_entropy_per_dim * spec.action_dim,
+        "deactivate_vmap": not config.vmap_critics,
+    }
+    loss: ClampedTargetSACLoss | CrossQLoss
+    if config.algorithm == "crossq":
+        loss = CrossQLoss(**common)
+    else:
+        loss = ClampedTargetSACLoss(**common, delay_qvalue=True, clamp_target_q=config.clamp_target_q)
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=config.gamma)
+    return loss
 
 
 def _is_lost_ray_actor(err: BaseException) -> bool:

@@ -51,6 +51,7 @@ class Progress:
     updates: int = 0
     batches: int = 0
     update_debt: float = 0.0
+    resets: int = 0  #: network resets done (``reset_interval``)
     next_eval: int = 0
     wall_seconds: float = 0.0
     last_eval: dict[str, Any] | None = None
