@@ -417,7 +417,8 @@ def test_a_network_reset_restores_fresh_weights_and_keeps_the_rest(tmp_path: Pat
     from occluded_grasp_agents.models import make_actor, make_critic
     from occluded_grasp_agents.trainer import make_loss
 
-    trainer = train(tmp_path / "run", total_steps=200, actor_ema=0.9)  # 80 steps of updates
+    # 80 steps of updates, with the recipes' direct loss
+    trainer = train(tmp_path / "run", total_steps=200, actor_ema=0.9, vmap_critics=False, direct_loss=True)
     loss = trainer.loss
     log_alpha = loss.log_alpha.detach().clone()
     buffered = len(trainer.buffer)
@@ -449,6 +450,9 @@ def test_a_network_reset_restores_fresh_weights_and_keeps_the_rest(tmp_path: Pat
     assert int(averaged.n_averaged) == 0
     assert all(torch.equal(a, b) for a, b in zip(averaged.module.parameters(), live_params, strict=True))
     assert trainer.progress.resets == 1
+    trainer.update(trainer.buffer.sample())  # and the fresh networks learn in place
+    assert all(not torch.equal(a, expected[k]) for k, a in loss.state_dict().items() if k in networks)
+    assert set(moments) == {p for group in trainer.optimizer.param_groups for p in group["params"]}
 
 
 def test_resets_come_after_each_multiple_and_resume_exactly(tmp_path: Path) -> None:
