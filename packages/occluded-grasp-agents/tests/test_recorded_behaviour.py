@@ -1,8 +1,9 @@
 """Refactoring must not change behaviour: env rollouts, short training runs and the shipped
 policies' evaluation episodes against values recorded before the code was reorganised.
 
-``data/recorded_behaviour.json`` holds the values and the CPU they were recorded on. The same
-command gives other floats on another kind of CPU (docs/training.md, "Repeating a run"), so on
+``data/recorded_behaviour.json`` holds the values and the CPU they were recorded on
+(``machine.cpu_signature``: a VM's "AMD EPYC" alone may be either of two generations whose torch
+kernels differ in the last bits). The same command gives other floats on another kind of CPU (docs/training.md, "Repeating a run"), so on
 the recording CPU every value must match to the last bit, and elsewhere the discrete outcomes
 must match and the floats agree to 1e-6 (a policy's whole episodes: 2e-3). Re-record only for
 an intended behaviour change:
@@ -28,7 +29,7 @@ import occluded_grasp_env  # noqa: F401  (registers the ids)
 from occluded_grasp_agents import load_policy
 from occluded_grasp_agents.config import TrainConfig
 from occluded_grasp_agents.evaluate import run_episodes
-from occluded_grasp_agents.machine import cpu_model
+from occluded_grasp_agents.machine import cpu_signature
 
 RECORD = Path(__file__).with_name("data") / "recorded_behaviour.json"
 ENV_IDS = (
@@ -124,7 +125,7 @@ def policy_episodes(name: str, env_id: str, episodes: int) -> dict[str, Any]:
 def record_all() -> dict[str, Any]:
     torch.set_num_threads(1)
     return {
-        "cpu": cpu_model(),
+        "cpu": cpu_signature(),
         "env": {env_id: env_rollout(env_id) for env_id in ENV_IDS},
         "train": {name: train_fingerprint(overrides) for name, overrides in TRAIN_RUNS.items()},
         "policies": {f"{n} on {e}": policy_episodes(n, e, k) for n, e, k in POLICY_EPISODES},
@@ -159,7 +160,7 @@ def _compare(
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_env_rollouts_are_unchanged(env_id: str, recorded: dict[str, Any]) -> None:
-    _compare(env_rollout(env_id), recorded["env"][env_id], recorded["cpu"] == cpu_model())
+    _compare(env_rollout(env_id), recorded["env"][env_id], recorded["cpu"] == cpu_signature())
 
 
 @pytest.mark.parametrize("name", sorted(TRAIN_RUNS))
@@ -170,9 +171,9 @@ def test_short_training_runs_are_unchanged(name: str, recorded: dict[str, Any]) 
     finally:
         torch.set_num_threads(threads)
     then = recorded["train"][name]
-    if recorded["cpu"] != cpu_model():  # weights differ in the last bits: compare sums only
+    if recorded["cpu"] != cpu_signature():  # weights differ in the last bits: compare sums only
         now, then = {"floats": now["floats"]}, {"floats": then["floats"]}
-    _compare(now, then, recorded["cpu"] == cpu_model())
+    _compare(now, then, recorded["cpu"] == cpu_signature())
 
 
 @pytest.mark.parametrize(("name", "env_id", "episodes"), POLICY_EPISODES)
@@ -181,7 +182,7 @@ def test_shipped_policy_episodes_are_unchanged(
 ) -> None:
     now = policy_episodes(name, env_id, episodes)
     then = recorded["policies"][f"{name} on {env_id}"]
-    _compare(now, then, recorded["cpu"] == cpu_model(), CROSS_CPU_EPISODE_TOLERANCE)
+    _compare(now, then, recorded["cpu"] == cpu_signature(), CROSS_CPU_EPISODE_TOLERANCE)
 
 
 if __name__ == "__main__":

@@ -27,6 +27,31 @@ def cpu_model(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
     return platform.processor() or "unknown"
 
 
+def cpu_signature(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    """The model name with the CPU family and model numbers and whether it has AVX-512.
+
+    Why more than the name: a VM may report only "AMD EPYC" for CPUs of different generations,
+    and torch's kernels for AVX-512 and for AVX2 give different last bits (measured: a tiny
+    training run's weights differ between two machines that both say "AMD EPYC").
+    """
+    name = cpu_model(cpuinfo)
+    if not cpuinfo.is_file():
+        return name
+    fields: dict[str, str] = {}
+    for line in cpuinfo.read_text().splitlines():
+        key, _, value = line.partition(":")
+        key = key.strip()
+        if key in ("cpu family", "model", "flags") and key not in fields:
+            fields[key] = value.strip()
+        if not line.strip() and fields:  # the first processor's block is enough
+            break
+    parts = [f"family {fields['cpu family']}"] if "cpu family" in fields else []
+    parts += [f"model {fields['model']}"] if "model" in fields else []
+    if "flags" in fields:
+        parts.append("AVX-512" if "avx512f" in fields["flags"].split() else "no AVX-512")
+    return f"{name} ({', '.join(parts)})" if parts else name
+
+
 def describe_machine() -> dict[str, Any]:
     """CPU, cores, library versions (the checkpoints' ``package_versions``) and the settings that
     change a run's floats."""
