@@ -42,5 +42,6 @@ def test_describe_machine_names_what_changes_a_runs_floats(monkeypatch: pytest.M
     assert machine["torch"] == torch.__version__ and machine["mujoco"] == mujoco.__version__
     assert machine["torch_threads"] == torch.get_num_threads()
     assert machine["cores"] >= 1 and machine["cpu"]
+    assert machine["cpu_signature"].startswith(machine["cpu"])
     monkeypatch.delenv("MKL_CBWR")
     assert describe_machine()["mkl_cbwr"] is None

@@ -57,6 +57,7 @@ def describe_machine() -> dict[str, Any]:
     change a run's floats."""
     return {
         "cpu": cpu_model(),
+        "cpu_signature": cpu_signature(),
         "cores": os.cpu_count(),
         **package_versions(),
         "torch_threads": torch.get_num_threads(),
