@@ -6,8 +6,7 @@ policies' evaluation episodes against values recorded before the code was reorga
 kernels differ in the last bits). The same command gives other floats on another kind of CPU
 (docs/training.md, "Repeating a run"), so on the recording CPU every value must match to the last
 bit, and elsewhere the discrete outcomes must match and the floats agree to 1e-6 (a policy's whole
-episodes: 2e-3). Re-record only for
-an intended behaviour change:
+episodes: 2e-3). Re-record only for an intended behaviour change:
 
     python packages/occluded-grasp-agents/tests/test_recorded_behaviour.py
 """
