@@ -238,6 +238,7 @@ class Trainer:
         bar = self._progress_bar()
         last_checkpoint = time.monotonic()
         started = time.monotonic() - self.progress.wall_seconds
+        failed = False
         try:
             while self.progress.env_steps < self.config.total_steps:
                 stats = self._collect_and_learn(iterator)
@@ -258,12 +259,32 @@ class Trainer:
                 self._evaluate()
                 self._log({})
             self.save()
+        except BaseException:
+            failed = True
+            raise
         finally:
             if bar is not None:
                 bar.close()
-            self.collector.shutdown()
+            self._shut_down_collector(after_failure=failed)
             close_loggers(self.loggers)
         return self.progress
+
+    def _shut_down_collector(self, after_failure: bool) -> None:
+        """``collector.shutdown()``; after a failure (a dead worker, say), an error of the shutdown
+        itself must not replace the one that names the failure: TorchRL's shutdown can refuse to
+        close a worker that is still running ("Cannot close a process while it is still
+        running"), so the workers left are then terminated here and the shutdown's error becomes a
+        warning."""
+        try:
+            self.collector.shutdown()
+        except Exception as err:
+            if not after_failure:
+                raise
+            for proc in getattr(self.collector, "procs", []):
+                if proc.is_alive():
+                    proc.terminate()
+                    proc.join(timeout=5)
+            warnings.warn(f"the collector's shutdown after the error failed too: {err!r}", stacklevel=2)
 
     @property
     def collects_in_process(self) -> bool:
@@ -340,9 +361,13 @@ class Trainer:
                     f"{self.progress.env_steps} env steps. Continue from its last checkpoint with: "
                     f"occluded-grasp-train --resume {self.out}"
                 ) from err
-            if not isinstance(err, (EOFError, BrokenPipeError, ConnectionError, RuntimeError)):
-                raise
             procs = getattr(self.collector, "procs", [])
+            # Any other error stays as it is, unless a worker has died: then TorchRL's own clean-up
+            # may be what raised (a ValueError when it closes a worker that still runs).
+            if not isinstance(
+                err, (EOFError, BrokenPipeError, ConnectionError, RuntimeError)
+            ) and not _dead_workers(procs):
+                raise
             dead = _dead_workers(procs)
             # A killed worker's pipe closes while the kernel tears it down, a moment before the
             # process can be reaped as dead: a reset or EOF may come first, so give it that moment.
