@@ -364,11 +364,9 @@ class Trainer:
             procs = getattr(self.collector, "procs", [])
             # Any other error stays as it is, unless a worker has died: then TorchRL's own clean-up
             # may be what raised (a ValueError when it closes a worker that still runs).
-            if not isinstance(
-                err, (EOFError, BrokenPipeError, ConnectionError, RuntimeError)
-            ) and not _dead_workers(procs):
-                raise
             dead = _dead_workers(procs)
+            if not isinstance(err, (EOFError, BrokenPipeError, ConnectionError, RuntimeError)) and not dead:
+                raise
             # A killed worker's pipe closes while the kernel tears it down, a moment before the
             # process can be reaped as dead: a reset or EOF may come first, so give it that moment.
             deadline = time.monotonic() + WORKER_REAP_SECONDS
